@@ -1,0 +1,7 @@
+"""MemoryBench: three spatial-memory tasks (SAM2Act paper §5), registered with ManiSkill on import."""
+from tasks.memorybench.base import CAMERA_NAMES, MemoryBenchEnv
+from tasks.memorybench.reopen_drawer import ReopenDrawerEnv
+
+MEMORYBENCH_TASKS: tuple[str, ...] = ("ReopenDrawer-v1",)
+
+__all__ = ["CAMERA_NAMES", "MEMORYBENCH_TASKS", "MemoryBenchEnv", "ReopenDrawerEnv"]
