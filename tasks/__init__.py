@@ -1,5 +1,7 @@
-"""sam2act-ms task pack: ``import tasks`` registers every task with ManiSkill's ``gym.make`` registry."""
+"""sam2act-ms task pack: ``import tasks`` registers every task with ManiSkill's ``gym.make`` registry and its
+scripted demonstrator with :mod:`tasks.demos.registry`."""
 from tasks.memorybench import MEMORYBENCH_TASKS
+import tasks.demonstrators  # noqa: F401  (registers the demonstrators)
 
 TASKS: tuple[str, ...] = MEMORYBENCH_TASKS
 

@@ -49,6 +49,10 @@ class DemoRecorder(gymnasium.Wrapper):
             raise ValueError(
                 f"DemoRecorder needs control_mode in {SUPPORTED_CONTROL_MODES}, got {base.control_mode!r}"
             )
+        self.clear()
+
+    def clear(self) -> None:
+        """Forget the current record (the next reset starts a new one)."""
         self._ignore_collision = False
         self._reset_kwargs: dict | None = None
         self._states: list[dict] = []
@@ -60,6 +64,11 @@ class DemoRecorder(gymnasium.Wrapper):
         self._infos: list[dict[str, np.ndarray]] = []
         self._info_keys: tuple[str, ...] = ()
 
+    @property
+    def has_record(self) -> bool:
+        """True once reset(seed=...) was called since the last clear()."""
+        return self._reset_kwargs is not None
+
     def set_ignore_collision(self, flag: bool) -> None:
         """Mark the following actions as part of a motion that may ignore collisions (RVT's flag)."""
         self._ignore_collision = bool(flag)
@@ -68,16 +77,14 @@ class DemoRecorder(gymnasium.Wrapper):
         if seed is None:
             raise ValueError("DemoRecorder needs a seeded reset (seed=int) so the episode can be reproduced")
         obs, info = self.env.reset(seed=seed, options=options)
+        self.clear()
         self._reset_kwargs = {"seed": int(seed), "options": copy.deepcopy(options or {})}
-        self._ignore_collision = False
-        self._states, self._actions, self._flags = [], [], []
-        self._terminated, self._truncated, self._robot, self._infos = [], [], [], []
         self._info_keys = tuple(k for k, v in info.items() if isinstance(v, torch.Tensor) and v.numel() == 1)
         self._record_state(info)
         return obs, info
 
     def step(self, action):
-        if self._reset_kwargs is None:
+        if not self.has_record:
             raise RuntimeError("call reset(seed=...) on the DemoRecorder before step")
         obs, reward, terminated, truncated, info = self.env.step(action)
         action_np = action.detach().cpu().numpy() if isinstance(action, torch.Tensor) else np.asarray(action)
@@ -106,8 +113,8 @@ class DemoRecorder(gymnasium.Wrapper):
 
     def trajectory(self) -> Trajectory:
         """The record since the last reset."""
-        if self._reset_kwargs is None:
-            raise RuntimeError("nothing recorded: reset(seed=...) was never called")
+        if not self.has_record:
+            raise RuntimeError("nothing recorded: reset(seed=...) was not called since the last clear()")
         base = self.env.unwrapped
         qpos, qvel, tcp = (np.stack(x) for x in zip(*self._robot))
         num_steps = len(self._actions)

@@ -258,3 +258,46 @@ def tensor_from_choices(choices: Sequence[Sequence[float]], index: torch.Tensor,
     """Pick rows of a constant table by a (B,) long index: (B, D) float tensor."""
     table = torch.as_tensor(np.asarray(choices, dtype=np.float32), device=device)
     return table[index]
+
+
+# ---------------------------------------------------------------------- blocks and patches (PutBlockBack, RearrangeBlock)
+BLOCK_HALF = 0.02
+PATCH_HALF = (0.045, 0.045, 0.001)
+ON_SPOT_XY = 0.03  # a block is on a patch / at a spot when its centre is this close in xy and it rests on the table
+LEFT_SPOT_XY = 0.05  # a block has left a spot when its centre is farther than this
+
+
+def build_patch(scene, name: str, color: Sequence[float], xy: Sequence[float]):
+    """A flat, collision-free coloured square on the table top."""
+    from mani_skill.utils.building import actors
+
+    return actors.build_box(scene, half_sizes=list(PATCH_HALF), color=list(color), name=name, body_type="kinematic",
+                            add_collision=False, initial_pose=sapien.Pose([xy[0], xy[1], PATCH_HALF[2]]))
+
+
+def build_block(scene, name: str, color: Sequence[float], xy: Sequence[float]):
+    from mani_skill.utils.building import actors
+
+    return actors.build_cube(scene, half_size=BLOCK_HALF, color=list(color), name=name,
+                             initial_pose=sapien.Pose([xy[0], xy[1], BLOCK_HALF]))
+
+
+def place_blocks(block, xy: torch.Tensor) -> None:
+    """Put ``block`` upright and at rest on the table at (B, 2) positions ``xy``."""
+    b = xy.shape[0]
+    p = torch.zeros(b, 3, device=xy.device)
+    p[:, :2] = xy
+    p[:, 2] = BLOCK_HALF
+    block.set_pose(Pose.create_from_pq(p))
+    block.set_linear_velocity(torch.zeros(b, 3, device=xy.device))
+    block.set_angular_velocity(torch.zeros(b, 3, device=xy.device))
+
+
+def on_spot(block, xy: torch.Tensor) -> torch.Tensor:
+    """(B,) bool: the block rests on the table (not lifted) with its centre within ON_SPOT_XY of ``xy`` (B, 2)."""
+    p = block.pose.p
+    return (torch.linalg.norm(p[:, :2] - xy, dim=1) < ON_SPOT_XY) & (p[:, 2] < BLOCK_HALF + 0.01)
+
+
+def left_spot(block, xy: torch.Tensor) -> torch.Tensor:
+    return torch.linalg.norm(block.pose.p[:, :2] - xy, dim=1) > LEFT_SPOT_XY

@@ -1,0 +1,59 @@
+"""Scripted demonstrators for the block tasks: top-down pick and place plus the button press."""
+from __future__ import annotations
+
+import numpy as np
+
+from tasks.demonstrators.common import PlanningFailed, ScriptedArm, final_success, reset_for_demo
+from tasks.memorybench.base import BLOCK_HALF, BUTTON_TRAVEL
+
+HOVER = 0.12  # carry height of the TCP above the table
+GRASP_DEPTH = 0.005  # TCP this far below the block centre
+
+
+def _xy(t) -> np.ndarray:
+    return t[0].cpu().numpy()[:2]
+
+
+def pick_and_place(arm: ScriptedArm, block_xy: np.ndarray, goal_xy: np.ndarray) -> None:
+    """Grasp a block from above at ``block_xy`` and set it down at ``goal_xy``."""
+    grasp_z = BLOCK_HALF - GRASP_DEPTH
+    arm.open_gripper()
+    arm.move(arm.top_down_pose(np.r_[block_xy, HOVER]))
+    arm.move(arm.top_down_pose(np.r_[block_xy, grasp_z]), ignore_collision=True)
+    arm.close_gripper()
+    arm.move(arm.top_down_pose(np.r_[block_xy, HOVER]), ignore_collision=True)
+    arm.move(arm.top_down_pose(np.r_[goal_xy, HOVER]), ignore_collision=True)
+    arm.move(arm.top_down_pose(np.r_[goal_xy, grasp_z + 0.003]), ignore_collision=True)
+    arm.open_gripper()
+    arm.move(arm.top_down_pose(np.r_[goal_xy, HOVER]))
+
+
+def press_button(arm: ScriptedArm) -> None:
+    arm.press(arm.base_env.button_press_target()[0].cpu().numpy(), depth=BUTTON_TRAVEL * 0.6)
+
+
+def solve_put_block_back(env, seed: int, variation: int | None = None) -> bool:
+    reset_for_demo(env, seed, variation)
+    task = env.unwrapped
+    arm = ScriptedArm(env)
+    try:
+        start, center = _xy(task.start_patch_xy()), _xy(task.center_xy())
+        pick_and_place(arm, start, center)
+        press_button(arm)
+        pick_and_place(arm, _xy(task.block.pose.p), start)
+    except PlanningFailed:
+        return False
+    return final_success(env)
+
+
+def solve_rearrange_block(env, seed: int, variation: int | None = None) -> bool:
+    reset_for_demo(env, seed, variation)
+    task = env.unwrapped
+    arm = ScriptedArm(env)
+    try:
+        pick_and_place(arm, _xy(task.center_block.pose.p), _xy(task.empty_patch_xy()))
+        press_button(arm)
+        pick_and_place(arm, _xy(task.patch_block.pose.p), _xy(task.center_xy()))
+    except PlanningFailed:
+        return False
+    return final_success(env)

@@ -1,0 +1,334 @@
+"""Generate scripted demonstrations.
+
+    python -m tasks.generate --task ReopenDrawer-v1 --episodes 100 --out data/demos \\
+        [--seed-start S] [--workers W] [--mcap] [--obs-every N] [--image-size PX] [--variation K]
+
+Each seed runs the task's registered demonstrator in a state-only env wrapped in a DemoRecorder, finds the
+keyframes in the dense record, re-renders every ``obs_every``-th state and every keyframe in a second env
+with cameras, and writes ``<out>/<task>/episodes/seed_<seed>.{h5,json}`` (format: sam2act_ms.data.demos),
+plus ``seed_<seed>.mcap`` with ``--mcap``. ``<out>/<task>/summary.json`` sums up the requested seed range.
+
+Seeds: training demos use seeds from ``TRAIN_SEED_START`` (0), test/evaluation episodes seeds from
+``TEST_SEED_START`` (1_000_000); a range may not straddle the boundary, so the two never share a seed.
+Use a separate ``--out`` for test demos (summary.json describes the last run's range).
+
+Re-running is safe: committed episodes are kept, failed seeds are kept as failed (``--retry-failed``
+runs them again), and partial or altered episodes (no commit record, size/hash mismatch) are deleted and
+generated again. Output is deterministic per seed when the demonstrator is (screw motions are; mplib
+0.1.1 does not expose the seeds of its RRT and IK sampling). A demo counts as succeeded when the
+demonstrator returns True and the env's final ``success`` flag agrees; failed demos keep no trajectory.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import multiprocessing
+import random
+import sys
+import time
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+TRAIN_SEED_START = 0
+TEST_SEED_START = 1_000_000
+DEFAULT_OBS_EVERY = 10
+
+
+@dataclass
+class GenerateConfig:
+    task: str
+    episodes: int = 100
+    out: str = "data/demos"
+    seed_start: int = TRAIN_SEED_START
+    workers: int = 1
+    mcap: bool = False
+    obs_every: int = DEFAULT_OBS_EVERY
+    image_size: int | None = None
+    """camera width = height in pixels; None keeps the task's default (128)."""
+    variation: int | None = None
+    """force this variation on every seed; None lets the env draw it from the seed."""
+    retry_failed: bool = False
+
+    def validate(self) -> None:
+        for name in ("episodes", "workers", "obs_every"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.seed_start < 0:
+            raise ValueError(f"seed_start must be >= 0, got {self.seed_start}")
+        if self.image_size is not None and self.image_size < 8:
+            raise ValueError(f"image_size must be >= 8 pixels, got {self.image_size}")
+        end = self.seed_start + self.episodes
+        if self.seed_start < TEST_SEED_START < end:
+            raise ValueError(
+                f"seeds {self.seed_start}..{end - 1} straddle TEST_SEED_START={TEST_SEED_START}: train seeds "
+                f"must stay below it and test seeds start at it"
+            )
+
+
+def check_task(task: str, variation: int | None = None) -> None:
+    """Raise ValueError unless ``task`` is a ManiSkill env id with a registered demonstrator (and
+    ``variation``, if given, one of its variations)."""
+    import gymnasium as gym
+    from mani_skill.utils.registration import REGISTERED_ENVS
+
+    from tasks.demos.registry import registered_demonstrators
+
+    known = registered_demonstrators()
+    if task not in known:
+        registered = "registered with ManiSkill but has no demonstrator" if task in REGISTERED_ENVS else "unknown"
+        raise ValueError(f"task {task!r} is {registered}; registered tasks: {known}")
+    if task not in REGISTERED_ENVS:
+        raise ValueError(f"task {task!r} has a demonstrator but no ManiSkill env; did `import tasks` register it?")
+    if variation is not None:
+        env = gym.make(task, obs_mode="none", render_backend="none")
+        count = getattr(env.unwrapped, "num_variations", None)
+        env.close()
+        if count is None:
+            raise ValueError(f"task {task!r} has no variations; leave --variation out")
+        if not 0 <= variation < count:
+            raise ValueError(f"variation {variation} out of range for {task}: allowed 0..{count - 1}")
+
+
+class EpisodeGenerator:
+    """Runs seeds of one task; builds its two envs (recording and rendering) on first use."""
+
+    def __init__(self, config: GenerateConfig):
+        self.config = config
+        self.task_dir = Path(config.out) / config.task
+        self._recorder = None
+        self._renderer = None
+
+    def _build(self) -> None:
+        import gymnasium as gym
+
+        from tasks.demos.recorder import DemoRecorder
+        from tasks.demos.render import ObservationRenderer
+
+        self._recorder = DemoRecorder(
+            gym.make(self.config.task, obs_mode="state_dict", render_backend="none", control_mode="pd_joint_pos")
+        )
+        self._renderer = ObservationRenderer(self.config.task, image_size=self.config.image_size)
+
+    def run(self, seed: int) -> dict[str, Any]:
+        """Generate, label, render and commit the episode of ``seed``. Returns a summary row."""
+        from sam2act_ms.data.demos import Episode, Keyframes, episode_paths, write_episode, write_failure
+        from sam2act_ms.data.mcap_episode import write_episode_mcap
+        from tasks.demos.registry import get_demonstrator
+
+        if self._recorder is None:
+            self._build()
+        start = time.perf_counter()
+        random.seed(seed)
+        np.random.seed(seed % 2**32)  # helpers such as trimesh point sampling use the global RNG
+        demonstrator = get_demonstrator(self.config.task)
+        self._recorder.clear()
+        try:
+            solved = bool(demonstrator(self._recorder, seed, self.config.variation))
+            reason = "" if solved else "demonstrator returned False"
+        except Exception as e:  # a crash on one seed is that seed's failure, reported, not the run's end
+            solved, reason = False, f"demonstrator raised {type(e).__name__}: {e}"
+            print(f"[tasks.generate] seed {seed}: {reason}\n{traceback.format_exc()}", file=sys.stderr)
+        traj = self._recorder.trajectory() if self._recorder.has_record else None
+        if solved and traj is not None and "success" in traj.info and not bool(traj.info["success"][-1]):
+            solved, reason = False, "demonstrator returned True but the env's final success flag is False"
+        if solved and traj is not None and traj.num_steps == 0:
+            solved, reason = False, "demonstrator took no steps"
+        base = self._recorder.unwrapped
+        variation = self.config.variation
+        if traj is not None and "variation" in traj.info:
+            variation = int(traj.info["variation"][-1])
+        meta = {"variation": variation, "instruction": getattr(base, "instruction", None)}
+        if not solved:
+            write_failure(self.task_dir, seed, reason, {**meta, "num_steps": traj.num_steps if traj else 0})
+            return {"seed": seed, "status": "failed", "reason": reason, "seconds": time.perf_counter() - start}
+
+        keyframes = Keyframes.from_trajectory(traj)
+        frames = np.union1d(np.arange(0, traj.num_steps + 1, self.config.obs_every), keyframes.index)
+        observations = self._renderer.render(traj, frames)
+        meta.update(
+            obs_every=self.config.obs_every,
+            cameras=self._renderer.camera_names,
+            image_size=self.config.image_size,
+            joint_names=[j.get_name() for j in base.agent.robot.get_active_joints()],
+            render_env_kwargs=self._renderer.env_kwargs,
+            generation_seconds=round(time.perf_counter() - start, 3),
+        )
+        episode = Episode(traj, keyframes, frames, observations, True, meta)
+        env_info = {
+            "env_id": self.config.task,
+            "env_kwargs": dict(base.spec.kwargs) if base.spec is not None else {},
+            "max_episode_steps": base.spec.max_episode_steps if base.spec is not None else None,
+        }
+        if self.config.mcap:  # before the commit record: a committed episode always has its mcap
+            write_episode_mcap(episode, episode_paths(self.task_dir, seed)["mcap"])
+        write_episode(self.task_dir, episode, env_info)
+        return {
+            "seed": seed, "status": "succeeded", "num_keyframes": len(keyframes), "num_steps": traj.num_steps,
+            "seconds": time.perf_counter() - start,
+        }
+
+
+_WORKER: EpisodeGenerator | None = None
+
+
+def _init_worker(config: GenerateConfig) -> None:
+    global _WORKER
+    import torch
+
+    torch.set_num_threads(1)
+    import tasks  # noqa: F401  (registers the task pack in this fresh process)
+
+    _WORKER = EpisodeGenerator(config)
+
+
+def _run_in_worker(seed: int) -> dict[str, Any]:
+    assert _WORKER is not None
+    return _WORKER.run(seed)
+
+
+def _plan(config: GenerateConfig, task_dir: Path) -> tuple[list[int], dict[str, int]]:
+    """Seeds to generate now; deletes partial/corrupt episodes (and stale failures with retry_failed)."""
+    from sam2act_ms.data.demos import episode_paths, episode_status, load_episode
+    from sam2act_ms.data.mcap_episode import write_episode_mcap
+
+    todo: list[int] = []
+    counts = {"reused": 0, "regenerated_corrupt": 0, "retried_failed": 0}
+    for seed in range(config.seed_start, config.seed_start + config.episodes):
+        status, detail = episode_status(task_dir, seed)
+        paths = episode_paths(task_dir, seed)
+        if status == "complete":
+            counts["reused"] += 1
+            if config.mcap and not paths["mcap"].exists():
+                write_episode_mcap(load_episode(paths["json"]), paths["mcap"])
+            continue
+        if status == "failed" and not config.retry_failed:
+            counts["reused"] += 1
+            continue
+        if status == "corrupt":
+            print(f"[tasks.generate] seed {seed}: {detail}; regenerating it", file=sys.stderr)
+            counts["regenerated_corrupt"] += 1
+        if status == "failed":
+            counts["retried_failed"] += 1
+        for path in paths.values():
+            path.unlink(missing_ok=True)
+        todo.append(seed)
+    return todo, counts
+
+
+def summarize(config: GenerateConfig, task_dir: Path) -> dict[str, Any]:
+    """Totals over the requested seed range, read back from the committed records on disk."""
+    import json
+
+    from sam2act_ms.data.demos import episode_paths, episode_status
+
+    keyframes, steps, failures, variations = [], [], [], {}
+    for seed in range(config.seed_start, config.seed_start + config.episodes):
+        status, detail = episode_status(task_dir, seed)
+        if status == "complete":
+            record = json.loads(episode_paths(task_dir, seed)["json"].read_text())
+            keyframes.append(record["sam2act_ms"]["num_keyframes"])
+            steps.append(record["episodes"][0]["elapsed_steps"])
+            variation = record["sam2act_ms"].get("variation")
+            variations[str(variation)] = variations.get(str(variation), 0) + 1
+        else:
+            failures.append({"seed": seed, "status": status, "reason": detail})
+    return {
+        "task": config.task,
+        "seed_start": config.seed_start,
+        "episodes_requested": config.episodes,
+        "episodes_succeeded": len(keyframes),
+        "success_rate": len(keyframes) / config.episodes,
+        "keyframes_mean": float(np.mean(keyframes)) if keyframes else None,
+        "keyframes_min": int(np.min(keyframes)) if keyframes else None,
+        "keyframes_max": int(np.max(keyframes)) if keyframes else None,
+        "steps_mean": float(np.mean(steps)) if steps else None,
+        "variations": variations,
+        "failures": failures,
+    }
+
+
+def generate(config: GenerateConfig) -> dict[str, Any]:
+    """Generate (or complete) the episodes of ``config``; writes and returns the summary."""
+    from tqdm import tqdm
+
+    from sam2act_ms.utils.io import write_json_atomic
+
+    config.validate()
+    check_task(config.task, config.variation)
+    start = time.perf_counter()
+    task_dir = Path(config.out) / config.task
+    todo, counts = _plan(config, task_dir)
+    bar = tqdm(total=config.episodes, initial=config.episodes - len(todo), desc=config.task, unit="demo")
+    succeeded_now = 0
+
+    def record(row: dict[str, Any]) -> None:
+        nonlocal succeeded_now
+        succeeded_now += row["status"] == "succeeded"
+        bar.update(1)
+        bar.set_postfix(ok=succeeded_now, failed=bar.n - bar.initial - succeeded_now)
+
+    if todo and config.workers == 1:
+        generator = EpisodeGenerator(config)
+        for seed in todo:
+            record(generator.run(seed))
+    elif todo:
+        context = multiprocessing.get_context("spawn")
+        with context.Pool(min(config.workers, len(todo)), initializer=_init_worker, initargs=(config,)) as pool:
+            for row in pool.imap_unordered(_run_in_worker, todo):
+                record(row)
+    bar.close()
+    summary = summarize(config, task_dir)
+    summary.update(
+        generated_now=len(todo),
+        **counts,
+        seconds=round(time.perf_counter() - start, 2),
+        workers=config.workers,
+        obs_every=config.obs_every,
+        image_size=config.image_size,
+        forced_variation=config.variation,
+    )
+    write_json_atomic(task_dir / "summary.json", summary)
+    return summary
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m tasks.generate", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--task", required=True, help="ManiSkill env id with a registered demonstrator")
+    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--out", default="data/demos")
+    parser.add_argument("--seed-start", type=int, default=TRAIN_SEED_START,
+                        help=f"first seed (train: {TRAIN_SEED_START}, test: {TEST_SEED_START})")
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--mcap", action="store_true", help="also write one Foxglove MCAP per episode")
+    parser.add_argument("--obs-every", type=int, default=DEFAULT_OBS_EVERY,
+                        help="render every N-th state besides the keyframes")
+    parser.add_argument("--image-size", type=int, default=None, help="camera resolution (square); task default")
+    parser.add_argument("--variation", type=int, default=None, help="force one variation on every seed")
+    parser.add_argument("--retry-failed", action="store_true", help="run seeds recorded as failed again")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    config = GenerateConfig(**{f.name: getattr(args, f.name) for f in dataclasses.fields(GenerateConfig)})
+    try:
+        config.validate()
+        check_task(config.task, config.variation)
+    except ValueError as e:
+        parser.error(str(e))
+    summary = generate(config)
+    print(
+        f"{config.task}: {summary['episodes_succeeded']}/{summary['episodes_requested']} succeeded "
+        f"(success_rate {summary['success_rate']:.2f}), keyframes_mean {summary['keyframes_mean']}, "
+        f"{summary['seconds']} s -> {Path(config.out) / config.task / 'summary.json'}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

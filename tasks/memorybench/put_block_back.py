@@ -1,0 +1,63 @@
+"""PutBlockBack-v1: move the block from its colour patch to the centre, press the button, then put it back.
+
+Once the block sits at the centre, nothing in the scene says which of the four patches it came from.
+Variations: which of the four patches holds the block at the start.
+Success: latched ``left_patch``, ``at_center`` and ``button_pressed`` (each polled at every physics step), and at
+the end the block rests on its original patch and is not grasped.
+"""
+from __future__ import annotations
+
+import torch
+
+from mani_skill.utils.registration import register_env
+
+from tasks.memorybench.base import (MemoryBenchEnv, build_block, build_patch, left_spot, on_spot, place_blocks,
+                                    tensor_from_choices)
+
+CENTER_XY = (0.02, 0.10)
+PATCH_OFFSET = 0.13
+PATCH_XY = (
+    (CENTER_XY[0] + PATCH_OFFSET, CENTER_XY[1]),
+    (CENTER_XY[0], CENTER_XY[1] + PATCH_OFFSET),
+    (CENTER_XY[0] - PATCH_OFFSET, CENTER_XY[1]),
+    (CENTER_XY[0], CENTER_XY[1] - PATCH_OFFSET),
+)
+PATCH_COLORS = ((0.85, 0.15, 0.15, 1), (0.15, 0.65, 0.2, 1), (0.15, 0.3, 0.85, 1), (0.9, 0.8, 0.1, 1))
+CENTER_COLOR = (0.75, 0.75, 0.75, 1)
+BLOCK_COLOR = (0.95, 0.5, 0.05, 1)
+
+
+@register_env("PutBlockBack-v1", max_episode_steps=1200)
+class PutBlockBackEnv(MemoryBenchEnv):
+    NUM_VARIATIONS = len(PATCH_XY)
+    INSTRUCTION = ("move the block on the color patch to the center, then press the button, "
+                   "and finally move the block back to where it was placed")
+    SUBGOALS = ("left_patch", "at_center", "button_pressed")
+
+    def _load_task_objects(self, options: dict) -> None:
+        self.patches = [build_patch(self.scene, f"patch_{i}", c, xy) for i, (c, xy) in
+                        enumerate(zip(PATCH_COLORS, PATCH_XY))]
+        self.center_patch = build_patch(self.scene, "center", CENTER_COLOR, CENTER_XY)
+        self.block = build_block(self.scene, "block", BLOCK_COLOR, PATCH_XY[0])
+
+    def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
+        place_blocks(self.block, self.start_patch_xy()[env_idx])
+
+    def start_patch_xy(self) -> torch.Tensor:
+        """(num_envs, 2) xy of the patch the block started on."""
+        return tensor_from_choices(PATCH_XY, self._variation, self.device)
+
+    def center_xy(self) -> torch.Tensor:
+        return torch.tensor(CENTER_XY, device=self.device).expand(self.num_envs, 2)
+
+    def _subgoal_conditions(self) -> dict[str, torch.Tensor]:
+        return dict(
+            left_patch=left_spot(self.block, self.start_patch_xy()),
+            at_center=on_spot(self.block, self.center_xy()),
+            button_pressed=self.button_pressed_now(),
+        )
+
+    def _task_success(self, latched: dict[str, torch.Tensor]) -> torch.Tensor:
+        back_home = on_spot(self.block, self.start_patch_xy())
+        released = ~self.agent.is_grasping(self.block)
+        return super()._task_success(latched) & back_home & released
