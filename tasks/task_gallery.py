@@ -1,0 +1,75 @@
+"""Render one picture per task for the README: the start, the moment of the button press, and the end of a
+scripted demonstration, side by side.
+
+    python -m tasks.task_gallery --out docs [--task ReopenDrawer-v1 ...] [--seed 0]
+"""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import cv2
+import gymnasium as gym
+import numpy as np
+from tqdm import tqdm
+
+import tasks
+from sam2act_ms.utils.io import atomic_path
+from tasks.demos.registry import get_demonstrator
+
+
+class _StateCapture(gym.Wrapper):
+    """Keeps the env state at reset, at the first step of the button press, and after the last step."""
+
+    def reset(self, **kwargs):
+        out = self.env.reset(**kwargs)
+        self.states = {"start": self.env.unwrapped.get_state_dict()}
+        return out
+
+    def step(self, action):
+        out = self.env.step(action)
+        if "press" not in self.states and bool(self.env.unwrapped.evaluate()["button_pressed"][0]):
+            self.states["press"] = self.env.unwrapped.get_state_dict()
+        self.states["end"] = self.env.unwrapped.get_state_dict()
+        return out
+
+
+def render_task_strip(env_id: str, seed: int = 0, size: int = 384) -> np.ndarray:
+    """(size, 3*size, 3) uint8 RGB: start | button press | end of the scripted demo."""
+    demo_env = _StateCapture(gym.make(env_id, obs_mode="none", render_backend="none", control_mode="pd_joint_pos"))
+    if not get_demonstrator(env_id)(demo_env, seed, None):
+        raise RuntimeError(f"the demonstrator failed on {env_id} seed {seed}; pick another --seed")
+    states = demo_env.states
+    variation = int(demo_env.unwrapped.variation[0])
+    demo_env.close()
+
+    view_env = gym.make(env_id, obs_mode="none", render_mode="rgb_array", render_backend="cpu",
+                        human_render_camera_configs=dict(width=size, height=size))
+    view_env.reset(seed=seed, options={"variation": variation})
+    panels = []
+    for name in ("start", "press", "end"):
+        view_env.unwrapped.set_state_dict(states[name])
+        image = view_env.render()[0].cpu().numpy().copy()
+        cv2.putText(image, name, (10, 28), cv2.FONT_HERSHEY_SIMPLEX, 0.8, (255, 255, 255), 2, cv2.LINE_AA)
+        panels.append(image)
+    view_env.close()
+    return np.concatenate(panels, axis=1)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", type=Path, default=Path("docs"))
+    parser.add_argument("--task", nargs="*", default=list(tasks.TASKS), choices=list(tasks.TASKS))
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    for env_id in tqdm(args.task, desc="task gallery"):
+        strip = render_task_strip(env_id, args.seed)
+        path = args.out / f"task_{env_id.split('-')[0].lower()}.png"
+        with atomic_path(path) as tmp:
+            ok, buf = cv2.imencode(".png", cv2.cvtColor(strip, cv2.COLOR_RGB2BGR))
+            tmp.write_bytes(buf.tobytes())
+        print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
