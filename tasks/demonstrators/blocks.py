@@ -14,8 +14,8 @@ def _xy(t) -> np.ndarray:
     return t[0].cpu().numpy()[:2]
 
 
-def pick_and_place(arm: ScriptedArm, block_xy: np.ndarray, goal_xy: np.ndarray) -> None:
-    """Grasp a block from above at ``block_xy`` and set it down at ``goal_xy``."""
+def pick_and_place(arm: ScriptedArm, block_xy: np.ndarray, goal_xy: np.ndarray, retreat: bool = True) -> None:
+    """Grasp a block from above at ``block_xy`` and set it down at ``goal_xy`` (then lift off, if ``retreat``)."""
     grasp_z = BLOCK_HALF - GRASP_DEPTH
     arm.open_gripper()
     arm.move(arm.top_down_pose(np.r_[block_xy, HOVER]))
@@ -25,7 +25,8 @@ def pick_and_place(arm: ScriptedArm, block_xy: np.ndarray, goal_xy: np.ndarray) 
     arm.move(arm.top_down_pose(np.r_[goal_xy, HOVER]), ignore_collision=True)
     arm.move(arm.top_down_pose(np.r_[goal_xy, grasp_z + 0.003]), ignore_collision=True)
     arm.open_gripper()
-    arm.move(arm.top_down_pose(np.r_[goal_xy, HOVER]))
+    if retreat:
+        arm.move(arm.top_down_pose(np.r_[goal_xy, HOVER]))
 
 
 def press_button(arm: ScriptedArm) -> None:
@@ -40,7 +41,7 @@ def solve_put_block_back(env, seed: int, variation: int | None = None) -> bool:
         start, center = _xy(task.start_patch_xy()), _xy(task.center_xy())
         pick_and_place(arm, start, center)
         press_button(arm)
-        pick_and_place(arm, _xy(task.block.pose.p), start)
+        pick_and_place(arm, _xy(task.block.pose.p), start, retreat=False)
     except PlanningFailed:
         return False
     return final_success(env)
@@ -53,7 +54,7 @@ def solve_rearrange_block(env, seed: int, variation: int | None = None) -> bool:
     try:
         pick_and_place(arm, _xy(task.center_block.pose.p), _xy(task.empty_patch_xy()))
         press_button(arm)
-        pick_and_place(arm, _xy(task.patch_block.pose.p), _xy(task.center_xy()))
+        pick_and_place(arm, _xy(task.patch_block.pose.p), _xy(task.center_xy()), retreat=False)
     except PlanningFailed:
         return False
     return final_success(env)

@@ -87,12 +87,10 @@ class ScriptedArm:
         return self.grasp_pose(TOP_DOWN, closing, center)
 
     def press(self, top: np.ndarray, depth: float, hover: float = 0.10) -> None:
-        """Close the gripper, hover over ``top``, push ``depth`` below it and come back up."""
+        """Close the gripper, hover over ``top`` and push ``depth`` below it; the next motion lifts off."""
         self.close_gripper()
-        above = self.top_down_pose(top + np.array([0.0, 0.0, hover]))
-        self.move(above)
+        self.move(self.top_down_pose(top + np.array([0.0, 0.0, hover])))
         self.move(self.top_down_pose(top - np.array([0.0, 0.0, depth])), ignore_collision=True)
-        self.move(above)
 
 
 def reset_for_demo(env, seed: int, variation: int | None):

@@ -43,7 +43,6 @@ def solve(env, seed: int, variation: int | None = None) -> bool:
         pulled = handle - OPEN_Q * APPROACH
         arm.move(arm.grasp_pose(APPROACH, CLOSING, pulled), ignore_collision=True)
         arm.open_gripper()
-        arm.move(arm.grasp_pose(APPROACH, CLOSING, pulled - PRE_GRASP * APPROACH))
     except PlanningFailed:
         return False
     return final_success(env)
