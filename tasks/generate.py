@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import multiprocessing
 import random
 import sys
@@ -31,7 +32,26 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
+import torch
+from mani_skill.utils.registration import REGISTERED_ENVS
+from tqdm import tqdm
+
+from sam2act_ms.data.demos import (
+    Episode,
+    Keyframes,
+    episode_paths,
+    episode_status,
+    load_episode,
+    write_episode,
+    write_failure,
+)
+from sam2act_ms.data.mcap_episode import write_episode_mcap
+from sam2act_ms.utils.io import write_json_atomic
+from tasks.demos.recorder import DemoRecorder
+from tasks.demos.registry import get_demonstrator, registered_demonstrators
+from tasks.demos.render import ObservationRenderer
 
 TRAIN_SEED_START = 0
 TEST_SEED_START = 1_000_000
@@ -72,11 +92,6 @@ class GenerateConfig:
 def check_task(task: str, variation: int | None = None) -> None:
     """Raise ValueError unless ``task`` is a ManiSkill env id with a registered demonstrator (and
     ``variation``, if given, one of its variations)."""
-    import gymnasium as gym
-    from mani_skill.utils.registration import REGISTERED_ENVS
-
-    from tasks.demos.registry import registered_demonstrators
-
     known = registered_demonstrators()
     if task not in known:
         registered = "registered with ManiSkill but has no demonstrator" if task in REGISTERED_ENVS else "unknown"
@@ -99,45 +114,45 @@ class EpisodeGenerator:
     def __init__(self, config: GenerateConfig):
         self.config = config
         self.task_dir = Path(config.out) / config.task
-        self._recorder = None
-        self._renderer = None
+        self._recorder: DemoRecorder | None = None
+        self._renderer: ObservationRenderer | None = None
 
-    def _build(self) -> None:
-        import gymnasium as gym
+    @property
+    def recorder(self) -> DemoRecorder:
+        """The state-only recording env (a DemoRecorder), built on first use."""
+        if self._recorder is None:
+            self._recorder = DemoRecorder(
+                gym.make(self.config.task, obs_mode="state_dict", render_backend="none", control_mode="pd_joint_pos")
+            )
+        return self._recorder
 
-        from tasks.demos.recorder import DemoRecorder
-        from tasks.demos.render import ObservationRenderer
-
-        self._recorder = DemoRecorder(
-            gym.make(self.config.task, obs_mode="state_dict", render_backend="none", control_mode="pd_joint_pos")
-        )
-        self._renderer = ObservationRenderer(self.config.task, image_size=self.config.image_size)
+    @property
+    def renderer(self) -> ObservationRenderer:
+        """The camera env (an ObservationRenderer), built on first use."""
+        if self._renderer is None:
+            self._renderer = ObservationRenderer(self.config.task, image_size=self.config.image_size)
+        return self._renderer
 
     def run(self, seed: int) -> dict[str, Any]:
         """Generate, label, render and commit the episode of ``seed``. Returns a summary row."""
-        from sam2act_ms.data.demos import Episode, Keyframes, episode_paths, write_episode, write_failure
-        from sam2act_ms.data.mcap_episode import write_episode_mcap
-        from tasks.demos.registry import get_demonstrator
-
-        if self._recorder is None:
-            self._build()
+        recorder = self.recorder
         start = time.perf_counter()
         random.seed(seed)
         np.random.seed(seed % 2**32)  # helpers such as trimesh point sampling use the global RNG
         demonstrator = get_demonstrator(self.config.task)
-        self._recorder.clear()
+        recorder.clear()
         try:
-            solved = bool(demonstrator(self._recorder, seed, self.config.variation))
+            solved = bool(demonstrator(recorder, seed, self.config.variation))
             reason = "" if solved else "demonstrator returned False"
         except Exception as e:  # a crash on one seed is that seed's failure, reported, not the run's end
             solved, reason = False, f"demonstrator raised {type(e).__name__}: {e}"
             print(f"[tasks.generate] seed {seed}: {reason}\n{traceback.format_exc()}", file=sys.stderr)
-        traj = self._recorder.trajectory() if self._recorder.has_record else None
+        traj = recorder.trajectory() if recorder.has_record else None
         if solved and traj is not None and "success" in traj.info and not bool(traj.info["success"][-1]):
             solved, reason = False, "demonstrator returned True but the env's final success flag is False"
         if solved and traj is not None and traj.num_steps == 0:
             solved, reason = False, "demonstrator took no steps"
-        base = self._recorder.unwrapped
+        base = recorder.unwrapped
         variation = self.config.variation
         if traj is not None and "variation" in traj.info:
             variation = int(traj.info["variation"][-1])
@@ -148,20 +163,21 @@ class EpisodeGenerator:
 
         keyframes = Keyframes.from_trajectory(traj)
         frames = np.union1d(np.arange(0, traj.num_steps + 1, self.config.obs_every), keyframes.index)
-        observations = self._renderer.render(traj, frames)
+        observations = self.renderer.render(traj, frames)
         meta.update(
             obs_every=self.config.obs_every,
-            cameras=self._renderer.camera_names,
+            cameras=self.renderer.camera_names,
             image_size=self.config.image_size,
             joint_names=[j.get_name() for j in base.agent.robot.get_active_joints()],
-            render_env_kwargs=self._renderer.env_kwargs,
+            render_env_kwargs=self.renderer.env_kwargs,
             generation_seconds=round(time.perf_counter() - start, 3),
         )
         episode = Episode(traj, keyframes, frames, observations, True, meta)
+        spec = recorder.spec
         env_info = {
             "env_id": self.config.task,
-            "env_kwargs": dict(base.spec.kwargs) if base.spec is not None else {},
-            "max_episode_steps": base.spec.max_episode_steps if base.spec is not None else None,
+            "env_kwargs": dict(spec.kwargs) if spec is not None else {},
+            "max_episode_steps": spec.max_episode_steps if spec is not None else None,
         }
         if self.config.mcap:  # before the commit record: a committed episode always has its mcap
             write_episode_mcap(episode, episode_paths(self.task_dir, seed)["mcap"])
@@ -172,16 +188,15 @@ class EpisodeGenerator:
         }
 
 
+_EPISODE_FIELDS = ("task", "out", "obs_every", "image_size", "variation", "mcap")
+"""GenerateConfig fields that shape an episode (the others only choose which seeds run, and how)."""
+
 _WORKER: EpisodeGenerator | None = None
 
 
 def _init_worker(config: GenerateConfig) -> None:
     global _WORKER
-    import torch
-
     torch.set_num_threads(1)
-    import tasks  # noqa: F401  (registers the task pack in this fresh process)
-
     _WORKER = EpisodeGenerator(config)
 
 
@@ -192,9 +207,6 @@ def _run_in_worker(seed: int) -> dict[str, Any]:
 
 def _plan(config: GenerateConfig, task_dir: Path) -> tuple[list[int], dict[str, int]]:
     """Seeds to generate now; deletes partial/corrupt episodes (and stale failures with retry_failed)."""
-    from sam2act_ms.data.demos import episode_paths, episode_status, load_episode
-    from sam2act_ms.data.mcap_episode import write_episode_mcap
-
     todo: list[int] = []
     counts = {"reused": 0, "regenerated_corrupt": 0, "retried_failed": 0}
     for seed in range(config.seed_start, config.seed_start + config.episodes):
@@ -221,10 +233,6 @@ def _plan(config: GenerateConfig, task_dir: Path) -> tuple[list[int], dict[str, 
 
 def summarize(config: GenerateConfig, task_dir: Path) -> dict[str, Any]:
     """Totals over the requested seed range, read back from the committed records on disk."""
-    import json
-
-    from sam2act_ms.data.demos import episode_paths, episode_status
-
     keyframes, steps, failures, variations = [], [], [], {}
     for seed in range(config.seed_start, config.seed_start + config.episodes):
         status, detail = episode_status(task_dir, seed)
@@ -251,12 +259,12 @@ def summarize(config: GenerateConfig, task_dir: Path) -> dict[str, Any]:
     }
 
 
-def generate(config: GenerateConfig) -> dict[str, Any]:
-    """Generate (or complete) the episodes of ``config``; writes and returns the summary."""
-    from tqdm import tqdm
+def generate(config: GenerateConfig, generator: EpisodeGenerator | None = None) -> dict[str, Any]:
+    """Generate (or complete) the episodes of ``config``; writes and returns the summary.
 
-    from sam2act_ms.utils.io import write_json_atomic
-
+    ``generator``: an EpisodeGenerator of the same config whose envs are already built, reused by
+    single-process runs (``workers == 1``) that call ``generate`` more than once.
+    """
     config.validate()
     check_task(config.task, config.variation)
     start = time.perf_counter()
@@ -271,8 +279,12 @@ def generate(config: GenerateConfig) -> dict[str, Any]:
         bar.update(1)
         bar.set_postfix(ok=succeeded_now, failed=bar.n - bar.initial - succeeded_now)
 
+    if generator is not None:
+        differ = [f for f in _EPISODE_FIELDS if getattr(generator.config, f) != getattr(config, f)]
+        if differ:
+            raise ValueError(f"generator was built with other {differ} than this config")
     if todo and config.workers == 1:
-        generator = EpisodeGenerator(config)
+        generator = generator or EpisodeGenerator(config)
         for seed in todo:
             record(generator.run(seed))
     elif todo:

@@ -38,6 +38,10 @@ class DemoRecorder(gymnasium.Wrapper):
     ``env.unwrapped.get_state_dict()`` (tasks add their non-sim state there), qpos, qvel, tcp pose, the
     gripper command and the info flags; per action: the action and the current ignore-collision
     annotation (set with ``set_ignore_collision`` before each motion segment).
+
+    Every reset rebuilds the scene (``options["reconfigure"] = True``): PhysX keeps contact caches across
+    plain resets, so without it a demo would depend (at the 1e-6 level, growing through contacts) on the
+    episodes run before it in the same process.
     """
 
     def __init__(self, env: gymnasium.Env):
@@ -76,9 +80,10 @@ class DemoRecorder(gymnasium.Wrapper):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         if seed is None:
             raise ValueError("DemoRecorder needs a seeded reset (seed=int) so the episode can be reproduced")
+        options = {**copy.deepcopy(options or {}), "reconfigure": True}
         obs, info = self.env.reset(seed=seed, options=options)
         self.clear()
-        self._reset_kwargs = {"seed": int(seed), "options": copy.deepcopy(options or {})}
+        self._reset_kwargs = {"seed": int(seed), "options": options}
         self._info_keys = tuple(k for k, v in info.items() if isinstance(v, torch.Tensor) and v.numel() == 1)
         self._record_state(info)
         return obs, info

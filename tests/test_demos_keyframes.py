@@ -1,0 +1,136 @@
+"""Keyframe discovery on synthetic dense demos (no simulator)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sam2act_ms.data.demos import Keyframes, Trajectory
+from sam2act_ms.data.keyframes import KeyframeConfig, extract_keyframes, keyframe_ignore_collision
+
+FREQ = 20.0
+
+
+def _segment(n: int, peak: float = 1.0) -> np.ndarray:
+    """Arm speed of one planned motion: zero at both ends, bell-shaped in between (n frames)."""
+    return peak * np.sin(np.linspace(0.0, np.pi, n + 2)[1:-1])
+
+
+def _synthetic_demo():
+    """reach (moves) -> still; descend -> still while the gripper closes; carry -> still (end).
+
+    Returns speeds (T+1,), gripper_open (T+1,), and the expected keyframes.
+    """
+    speed = [0.0, 0.0]  # robot resting after reset: no keyframe here
+    gripper = [True, True]
+    speed += list(_segment(20))  # reach
+    reach_stop = len(speed)
+    speed += [0.0] * 3
+    speed += list(_segment(15))  # descend
+    speed += [0.0] * 2  # arrives and settles ...
+    close_at = len(speed)
+    speed += [0.0] * 6  # ... while the gripper closes: one keyframe, the toggle
+    gripper += [True] * (close_at - len(gripper)) + [False] * 6
+    speed += list(_segment(25))  # carry
+    carry_stop = len(speed)
+    speed += [0.0] * 5  # holds still until the end: represented by the last state
+    gripper += [False] * (len(speed) - len(gripper))
+    expected = [reach_stop, close_at, len(speed) - 1]
+    return np.array(speed), np.array(gripper), expected, carry_stop
+
+
+def _velocities(speed: np.ndarray) -> np.ndarray:
+    """(T+1, 7) joint velocities whose largest magnitude is ``speed``; signs alternate per joint."""
+    return np.outer(speed, [1.0, -0.5, 0.3, -1.0, 0.2, 0.7, -0.1])
+
+
+def test_toggles_stops_and_end_are_found_once_each():
+    speed, gripper, expected, _ = _synthetic_demo()
+    keyframes = extract_keyframes(_velocities(speed), gripper, FREQ)
+    assert keyframes.tolist() == expected
+
+
+def test_slow_decelerations_count_as_stops_below_the_tolerance_only():
+    speed, gripper, _, _ = _synthetic_demo()
+    # A tolerance below every still frame's speed (here 0) cannot find a stop: only toggle and end remain.
+    keyframes = extract_keyframes(_velocities(speed), gripper, FREQ, KeyframeConfig(joint_velocity_tol=-1.0))
+    assert keyframes.tolist() == [int(np.argmax(gripper != gripper[0])), len(speed) - 1]
+
+
+def test_stop_needs_motion_since_the_previous_keyframe():
+    speed = np.zeros(30)
+    gripper = np.ones(30, dtype=bool)
+    assert extract_keyframes(_velocities(speed), gripper, FREQ).tolist() == [29]
+
+
+def test_refractory_period_merges_jitter_around_a_stop():
+    # moving, a 1-frame dip below the tolerance, a short twitch and stop 3 frames later, a real move and
+    # stop, a last move to the end.
+    speed = np.array([0, 0.5, 0.6, 0.05, 0.2, 0.3, 0.0, 0.0, 0.5, 0.5, 0.0, 0.0, 0.5, 0.5, 0.0, 0.0])
+    gripper = np.ones(len(speed), dtype=bool)
+    keyframes = extract_keyframes(_velocities(speed), gripper, FREQ)
+    assert keyframes.tolist() == [3, 10, 15]  # 6 is within 0.2 s (4 frames) of the stop at 3
+    no_refractory = extract_keyframes(_velocities(speed), gripper, FREQ, KeyframeConfig(refractory_s=0.0))
+    assert no_refractory.tolist() == [3, 6, 10, 15]
+
+
+def test_refractory_period_scales_with_control_frequency():
+    speed = np.array([0, 0.5, 0.05, 0.3, 0.3, 0.3, 0.0, 0.3, 0.0, 0.0])
+    gripper = np.ones(len(speed), dtype=bool)
+    # 0.2 s is 4 frames at 20 Hz (the stop at 6 is blocked) but 2 frames at 10 Hz (it counts).
+    assert 6 not in extract_keyframes(_velocities(speed), gripper, 20.0).tolist()
+    assert 6 in extract_keyframes(_velocities(speed), gripper, 10.0).tolist()
+
+
+def test_keyframe_directly_before_the_last_one_is_dropped():
+    speed = np.array([0, 0.5, 0.5, 0.5, 0.0, 0.0])
+    gripper = np.array([True, True, True, True, True, False])  # toggle at the last state
+    gripper_earlier = np.array([True, True, True, True, False, False])  # toggle one before the last
+    assert extract_keyframes(_velocities(speed), gripper, FREQ).tolist() == [5]
+    assert extract_keyframes(_velocities(speed), gripper_earlier, FREQ).tolist() == [5]
+
+
+def test_toggle_while_moving_is_a_keyframe():
+    speed = np.array([0, 0.5, 0.5, 0.5, 0.5, 0.5, 0.0, 0.0])
+    gripper = np.array([True, True, True, False, False, False, False, False])
+    assert extract_keyframes(_velocities(speed), gripper, FREQ).tolist() == [3, 7]
+
+
+def test_ignore_collision_is_read_from_the_frame_before_the_keyframe():
+    flags = np.array([False, False, True, True, False])  # one per action; action t leads to state t + 1
+    assert keyframe_ignore_collision(np.array([2, 4, 5]), flags).tolist() == [False, True, False]
+    with pytest.raises(ValueError, match="keyframes must lie in 1..5"):
+        keyframe_ignore_collision(np.array([0, 3]), flags)
+
+
+def test_bad_shapes_and_frequency_are_rejected():
+    with pytest.raises(ValueError, match="expected joint_velocities"):
+        extract_keyframes(np.zeros((10, 7)), np.ones(9, dtype=bool), FREQ)
+    with pytest.raises(ValueError, match="control_freq must be > 0"):
+        extract_keyframes(np.zeros((10, 7)), np.ones(10, dtype=bool), 0.0)
+
+
+def test_keyframe_labels_point_at_the_next_keyframe():
+    speed, gripper, expected, _ = _synthetic_demo()
+    num_states = len(speed)
+    qpos = np.zeros((num_states, 9), np.float32)
+    qvel = np.zeros((num_states, 9), np.float32)
+    qvel[:, :7] = _velocities(speed)
+    tcp = np.zeros((num_states, 7), np.float32)
+    tcp[:, 0] = np.arange(num_states)  # x encodes the state index
+    tcp[:, 3] = 1.0
+    ignore = np.zeros(num_states - 1, dtype=bool)
+    ignore[expected[1] - 1] = True  # the descent's last action
+    traj = Trajectory(
+        env_id="Synthetic-v0", reset_kwargs={"seed": 0, "options": {}}, control_mode="pd_joint_pos",
+        control_freq=FREQ, actions=np.zeros((num_states - 1, 8), np.float32), env_states={},
+        qpos=qpos, qvel=qvel, tcp_pose=tcp, gripper_open=gripper, ignore_collision=ignore,
+        terminated=np.zeros(num_states - 1, bool), truncated=np.zeros(num_states - 1, bool),
+    )
+    kf = Keyframes.from_trajectory(traj)
+    assert kf.index.tolist() == expected
+    assert kf.tcp_pose[:, 0].tolist() == expected
+    assert kf.target_pose[:, 0].tolist() == expected[1:] + expected[-1:]
+    assert kf.ignore_collision.tolist() == [False, True, False]
+    assert kf.target_ignore_collision.tolist() == [True, False, False]
+    assert kf.gripper_open.tolist() == [True, False, False]
+    assert kf.target_gripper_open.tolist() == [False, False, False]
