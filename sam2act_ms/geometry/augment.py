@@ -1,0 +1,72 @@
+"""SE(3) training augmentation of a world-frame point cloud together with its target gripper pose (RVT-2 style:
+random translation plus a yaw about the target position, applied identically to the cloud and the target)."""
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import Tensor
+
+from .pointcloud import DEFAULT_BOUNDS, SceneBounds
+
+
+def quat_multiply(q1: Tensor, q2: Tensor) -> Tensor:
+    """Hamilton product of wxyz quaternions (..., 4): the rotation ``q2`` followed by ``q1``."""
+    w1, x1, y1, z1 = q1.unbind(-1)
+    w2, x2, y2, z2 = q2.unbind(-1)
+    return torch.stack([
+        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+    ], dim=-1)
+
+
+def yaw_matrix(yaw: Tensor) -> Tensor:
+    """(B,) radians -> (B, 3, 3) rotation about the world z axis."""
+    cos, sin = yaw.cos(), yaw.sin()
+    zero, one = torch.zeros_like(yaw), torch.ones_like(yaw)
+    return torch.stack([cos, -sin, zero, sin, cos, zero, zero, zero, one], dim=-1).view(-1, 3, 3)
+
+
+def se3_augment(points: Tensor, valid: Tensor, target_pos: Tensor, target_quat: Tensor,
+                bounds: SceneBounds = DEFAULT_BOUNDS, trans_range: float = 0.125, yaw_range_deg: float = 45.0,
+                generator: torch.Generator | None = None) -> tuple[Tensor, Tensor, Tensor]:
+    """Perturb each sample's cloud and target by one random rigid motion.
+
+    Args:
+        points: (B, N, 3) world metres; valid: (B, N) bool, invalid points are returned unchanged.
+        target_pos: (B, 3) world metres; target_quat: (B, 4) wxyz.
+        trans_range: translation is uniform in ``+-trans_range * (hi - lo)`` per axis (+-12.5 cm for the 1 m cube),
+            then clamped so the moved target stays inside ``bounds`` (the cloud gets the same clamped shift).
+        yaw_range_deg: yaw uniform in ``+-yaw_range_deg`` about the vertical axis through the target position.
+        generator: optional ``torch.Generator`` for reproducible draws (any device).
+
+    Returns:
+        (points, target_pos, target_quat) moved, the quaternion with w >= 0. Re-crop the cloud afterwards
+        (``crop_to_bounds``): points near the bounds may leave them.
+    """
+    batch = points.shape[0]
+    if points.dim() != 3 or points.shape[-1] != 3 or valid.shape != points.shape[:2]:
+        raise ValueError(f"need points (B, N, 3) and valid (B, N), got {tuple(points.shape)}, {tuple(valid.shape)}")
+    if target_pos.shape != (batch, 3) or target_quat.shape != (batch, 4):
+        raise ValueError(f"need target_pos (B, 3) and target_quat (B, 4) with B = {batch}, "
+                         f"got {tuple(target_pos.shape)}, {tuple(target_quat.shape)}")
+    if trans_range < 0 or yaw_range_deg < 0:
+        raise ValueError(f"ranges must be >= 0, got trans_range={trans_range}, yaw_range_deg={yaw_range_deg}")
+    draw_device = generator.device if generator is not None else points.device
+    uniform = torch.rand(batch, 4, generator=generator, device=draw_device).to(points.device, points.dtype) * 2 - 1
+    lo, hi = bounds.tensors(points)
+    new_pos = (target_pos + uniform[:, :3] * trans_range * (hi - lo)).clamp(lo, hi)
+    yaw = uniform[:, 3] * math.radians(yaw_range_deg)
+
+    rotation = yaw_matrix(yaw)
+    offset = points - target_pos[:, None]
+    # R @ offset as an elementwise sum rather than a matmul, which may run in TF32 on GPUs.
+    moved = (rotation[:, None, :, :] * offset[:, :, None, :]).sum(dim=-1) + new_pos[:, None]
+    moved = torch.where(valid.unsqueeze(-1), moved, points)
+    half = yaw / 2
+    yaw_quat = torch.stack([half.cos(), torch.zeros_like(half), torch.zeros_like(half), half.sin()], dim=-1)
+    new_quat = quat_multiply(yaw_quat, target_quat.to(points.dtype))
+    new_quat = new_quat * torch.where(new_quat[:, :1] < 0, -1.0, 1.0)
+    return moved, new_pos, new_quat
