@@ -2,9 +2,14 @@
 
 Each view sees a cue (one of K cells lit) at step 0, distractor cues at the middle steps and a blank image at
 the last step; the target heatmap peak is always the step-0 cue. The last observations of all windows are
-identical, so a memoryless model gives every window the same last-step heatmap and scores exactly chance,
-while the memory path (encoder -> per-view bank -> memory attention) has to carry the cue across the window.
+identical, so a memoryless model gives every window the same last-step heatmap and scores at most chance on a
+balanced set, while the memory path (encoder -> per-view bank -> memory attention) has to carry the cue across the
+window. The fast test uses a tiny conv token model around ``CoarseMemory``; the slow one runs SAM2Act+ stage-2
+training on the CPU-scale policy with point clouds.
 """
+from pathlib import Path
+
+import pytest
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -94,3 +99,63 @@ def test_memoryless_model_is_at_chance():
 
 def test_memory_model_solves_the_task():
     assert train_and_score(use_memory=True) > 0.95
+
+
+# ---------------------------------------------------------------------------------------------------------------------
+# The same task for SAM2Act+ on the CPU-scale policy (stage-2 training: frozen, randomly initialised SAM2Act network,
+# trainable memory + coarse upsampler): a red blob on a fixed table at one of two places at step 0, only the table
+# afterwards; the target is the blob at every step.
+BLOB_CENTRES = torch.tensor([[0.2, 0.25, 0.05], [0.2, -0.25, 0.05]])
+
+
+def point_cloud_windows(cues: torch.Tensor, steps: int) -> dict[str, torch.Tensor]:
+    """cues (B,) in {0, 1} -> a SAM2Act+ window batch (every tensor (B, T, ...)); last steps identical for all B."""
+    g = torch.Generator().manual_seed(0)
+    b = cues.shape[0]
+    xy = torch.rand(400, 2, generator=g) * torch.tensor([0.8, 1.0]) + torch.tensor([-0.3, -0.5])
+    table = torch.cat([xy, torch.zeros(400, 1)], -1).expand(b, steps, -1, -1)
+    blob = (BLOB_CENTRES[cues][:, None, None] + 0.03 * torch.randn(100, 3, generator=g)).expand(-1, steps, -1, -1)
+    blob = torch.cat([blob[:, :1], torch.zeros_like(blob[:, 1:])], 1)  # nothing left of the blob after step 0
+    valid = torch.ones(b, steps, 500, dtype=torch.bool)
+    valid[:, 1:, 400:] = False
+    rgb = torch.cat([torch.full((400, 3), 0.5), torch.tensor([0.9, 0.1, 0.1]).expand(100, 3)])
+    return {"points": torch.cat([table, blob], 2), "rgb": rgb.expand(b, steps, -1, -1), "valid": valid,
+            "proprio": torch.zeros(b, steps, 4), "lang_tokens": torch.zeros(b, steps, 4, 384),
+            "lang_mask": torch.ones(b, steps, 4, dtype=torch.bool),
+            "target_pos": BLOB_CENTRES[cues][:, None].expand(-1, steps, -1).clone()}
+
+
+@pytest.mark.slow
+def test_sam2act_plus_solves_the_task_on_point_clouds():
+    from sam2act_ms.models.sam2act_plus import build_sam2act_plus, load_plus_config
+
+    torch.manual_seed(0)
+    steps = 3
+    cfg = load_plus_config(Path(__file__).resolve().parents[1] / "configs/model/sam2act_plus_cpu.yaml",
+                           ["memory.dropout=0.0", "mvt.dropout=0.0"])
+    plus = build_sam2act_plus(cfg).train()
+    plus.freeze_for_stage2()
+    opt = torch.optim.AdamW(plus.stage2_parameters(), lr=2e-3)
+    gen = torch.Generator().manual_seed(1)
+    for _ in range(220):
+        loss, _ = plus.forward_window(point_cloud_windows(torch.randint(2, (4,), generator=gen), steps))
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+
+    plus.eval()
+    cues = torch.arange(2).repeat(8)
+    window = point_cloud_windows(cues, steps)
+    last = {k: v[:, -1] for k, v in window.items()}
+    with torch.no_grad():
+        memoryless = plus.policy.normalizer.to_world(plus.policy.forward_coarse(last).point_cube)
+        plus.bank.clear()
+        for t in range(steps):
+            out = plus.forward_coarse({k: v[:, t] for k, v in window.items()})
+        with_memory = plus.policy.normalizer.to_world(out.point_cube)
+
+    def accuracy(points: torch.Tensor) -> float:
+        return (torch.cdist(points, BLOB_CENTRES).argmin(-1) == cues).float().mean().item()
+
+    assert accuracy(memoryless) <= 0.5
+    assert accuracy(with_memory) > 0.95

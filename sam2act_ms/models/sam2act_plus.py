@@ -1,0 +1,181 @@
+"""SAM2Act+: a SAM2Act policy whose coarse branch carries a per-view memory of the previous keyframes.
+
+One coarse step (paper Algorithm 1), B samples, V = 3 views:
+
+    feats   = coarse.encode(views)                                     tokens (B, V, C, h, h), memoryless
+    tokens  = memory attention(feats.tokens, this view's bank)         identity while the bank is empty
+    logits  = coarse.decode(tokens)                                    (B, V, S, S)
+    bank   <- memory encoder(feats.tokens, logits)                     (B, V, mem_dim, h, h), FIFO per view
+
+Stage 2 (``freeze_for_stage2`` + ``forward_window``): the SAM2 encoder (LoRA included), the coarse MVT and the whole
+fine branch are frozen; the memory modules and the coarse upsampler (with its SAM2-level projections) train on
+windows of consecutive keyframes, unrolled in order with gradients through the memories. The loss is the coarse
+heatmap cross-entropy only: the fine branch is not run. At inference the bank lives across the keyframe steps of an
+episode (``reset()`` clears it) and rotation / gripper / collision come from the stage-1 fine branch.
+
+Window batch: every tensor of the policy's training batch with a window axis after the batch axis, e.g.
+``points (B, T, N, 3)``, ``proprio (B, T, 4)``, ``lang_tokens (B, T, L, D_text)``, ``target_pos (B, T, 3)``.
+"""
+from __future__ import annotations
+
+import copy
+import functools
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterator, Mapping
+
+import torch
+from torch import Tensor, nn
+
+from sam2act_ms.utils.config import apply_overrides, from_dict, load_yaml
+
+from .config import SAM2ActConfig
+from .memory import CoarseMemory, MemoryConfig
+from .mvt import NUM_VIEWS
+from .policy import CoarseOutput, SAM2ActPolicy, build_policy
+
+
+@dataclass
+class SAM2ActPlusConfig(SAM2ActConfig):
+    """The SAM2Act config plus the memory settings (``configs/model/sam2act_plus*.yaml``)."""
+
+    memory: MemoryConfig = field(default_factory=MemoryConfig)
+
+    def validate(self) -> None:
+        super().validate()
+        dim, heads = self.mvt.token_dim, self.memory.num_heads
+        if dim % heads or (dim // heads) % 4:
+            raise ValueError(f"mvt.token_dim={dim} / memory.num_heads={heads} must be a whole multiple of 4 "
+                             "(2D RoPE in the memory attention)")
+
+
+def load_plus_config(path: str | Path, overrides: list[str] | None = None) -> SAM2ActPlusConfig:
+    """Read a SAM2Act+ YAML with ``a.b=value`` overrides, validated.
+
+    A top-level ``base: other.yaml`` (relative to this file) is read first and this file's keys are merged over it,
+    so the SAM2Act+ configs extend the SAM2Act ones instead of copying them.
+    """
+    data = _load_with_base(Path(path))
+    return plus_config_from_dict(apply_overrides(data, overrides or []))
+
+
+def plus_config_from_dict(data: dict[str, Any]) -> SAM2ActPlusConfig:
+    """Build and validate a SAM2Act+ config from a nested dict (e.g. the ``model:`` section of a trainer config)."""
+    cfg = from_dict(SAM2ActPlusConfig, data)
+    cfg.validate()
+    return cfg
+
+
+def _load_with_base(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
+    path = path.resolve()
+    if path in seen:
+        raise ValueError(f"config base cycle: {' -> '.join(map(str, seen + (path,)))}")
+    data = load_yaml(path)
+    base = data.pop("base", None)
+    if base is None:
+        return data
+    return _deep_merge(_load_with_base(path.parent / base, seen + (path,)), data)
+
+
+def _deep_merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
+    merged = copy.deepcopy(base)
+    for key, value in top.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = _deep_merge(merged[key], value)
+        else:
+            merged[key] = value
+    return merged
+
+
+class SAM2ActPlus(nn.Module):
+    """``policy`` (a SAM2Act network, usually stage-1 trained) + coarse-branch memory. Module docstring: the steps."""
+
+    def __init__(self, policy: SAM2ActPolicy, cfg: MemoryConfig):
+        super().__init__()
+        self.policy = policy
+        grid = policy.cfg.token_grid
+        self.memory = CoarseMemory(cfg, token_dim=policy.coarse.token_dim, token_grid=(grid, grid))
+        self.bank = self.memory.new_bank(NUM_VIEWS)
+
+    # ----------------------------------------------------------------------------------------------- coarse step
+    def forward_coarse(self, batch: Mapping[str, Tensor]) -> CoarseOutput:
+        """One keyframe step of the coarse branch with the memory: reads the bank, then writes this step's memory.
+
+        ``CoarseOutput.feats`` are the memoryless features, ``heatmap_logits`` (B, V, S, S) the memory-conditioned
+        prediction. The stored memory keeps its graph, so a loss on later steps back-propagates into this one.
+        """
+        out = self.policy.forward_coarse(batch, token_transform=functools.partial(self.memory.condition,
+                                                                                  bank=self.bank))
+        self.bank.push(self.memory.encode(out.feats.tokens, out.heatmap_logits))
+        return out
+
+    def reset(self) -> None:
+        """Start of an episode: empty memory bank, time feature back to keyframe 0."""
+        self.bank.clear()
+        self.policy.reset()
+
+    # ----------------------------------------------------------------------------------------------- stage 2
+    def freeze_for_stage2(self) -> None:
+        """Train only the memory and the coarse upsampler (its SAM2-level projections included); freeze the rest."""
+        self.requires_grad_(False)
+        self.memory.requires_grad_(True)
+        self.policy.coarse.upsampler.requires_grad_(True)
+
+    def stage2_parameters(self) -> Iterator[nn.Parameter]:
+        """The parameters ``freeze_for_stage2`` leaves trainable (what the stage-2 optimizer gets)."""
+        return (p for p in self.parameters() if p.requires_grad)
+
+    def forward_window(self, window_batch: Mapping[str, Tensor]) -> tuple[Tensor, dict[str, float]]:
+        """Unroll a window of T consecutive keyframes (every tensor (B, T, ...)) in order from an empty bank.
+
+        -> loss (the coarse-heatmap CE averaged over the T steps), metrics (floats: ``loss``,
+        ``coarse_heatmap_first`` / ``coarse_heatmap_last`` of the first and last step).
+        """
+        steps = _window_length(window_batch)
+        self.bank.clear()
+        try:
+            losses = []
+            for t in range(steps):
+                step = {key: value[:, t] for key, value in window_batch.items()}
+                out = self.forward_coarse(step)
+                losses.append(self.policy.coarse_heatmap_loss(out.heatmap_logits, step))
+        finally:
+            self.bank.clear()  # the stored memories hold the window's graph
+        loss = torch.stack(losses).mean()
+        metrics = {"loss": loss.item(), "coarse_heatmap_first": losses[0].item(),
+                   "coarse_heatmap_last": losses[-1].item()}
+        return loss, metrics
+
+    forward = forward_window  # so the stage-2 trainer can call (and DDP can wrap) the module itself
+
+    # ----------------------------------------------------------------------------------------------- acting
+    @torch.no_grad()
+    def predict(self, obs: Mapping[str, Any], instruction: str) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+        """``SAM2ActPolicy.predict`` with the memory: one keyframe step of the current episode; the bank keeps
+        this step's memory for the next ones. -> position_xyz (B, 3) world, quaternion (B, 4) wxyz,
+        gripper_open (B,) bool, ignore_collision (B,) bool."""
+        device = next(self.parameters()).device
+        batch = self.policy.batch_from_obs(obs, instruction, device)
+        was_training = self.training
+        self.eval()
+        try:
+            out = self.policy(batch, use_targets=False, coarse=self.forward_coarse(batch))
+        finally:
+            self.train(was_training)
+        self.policy.keyframe_index += 1
+        return out["position"], out["quaternion"], out["gripper_open"], out["ignore_collision"]
+
+
+def _window_length(window_batch: Mapping[str, Tensor]) -> int:
+    shapes = {key: tuple(value.shape) for key, value in window_batch.items()}
+    lengths = {shape[1] for shape in shapes.values() if len(shape) >= 2}
+    if len(lengths) != 1 or any(len(shape) < 2 for shape in shapes.values()):
+        raise ValueError(f"window batch tensors must all be (B, T, ...) with the same T, got {shapes}")
+    return lengths.pop()
+
+
+def build_sam2act_plus(cfg: SAM2ActPlusConfig) -> SAM2ActPlus:
+    return SAM2ActPlus(build_policy(cfg), cfg.memory)
+
+
+__all__ = ["SAM2ActPlus", "SAM2ActPlusConfig", "build_sam2act_plus", "load_plus_config", "plus_config_from_dict"]
