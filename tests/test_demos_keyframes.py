@@ -43,23 +43,35 @@ def _velocities(speed: np.ndarray) -> np.ndarray:
     return np.outer(speed, [1.0, -0.5, 0.3, -1.0, 0.2, 0.7, -0.1])
 
 
+def _tcp(speed: np.ndarray, metres_per_rad: float = 0.5) -> np.ndarray:
+    """(T+1, 7) TCP poses moving along x as the joints turn at ``speed`` (rad/s, 20 Hz), fixed orientation."""
+    pose = np.zeros((len(speed), 7))
+    pose[:, 0] = metres_per_rad * np.cumsum(speed) / FREQ
+    pose[:, 3] = 1.0
+    return pose
+
+
+def _keyframes(speed, gripper, freq: float = FREQ, **config) -> list[int]:
+    speed = np.asarray(speed, dtype=float)
+    return extract_keyframes(_velocities(speed), np.asarray(gripper), _tcp(speed), freq, KeyframeConfig(**config)).tolist()
+
+
 def test_toggles_stops_and_end_are_found_once_each():
     speed, gripper, expected, _ = _synthetic_demo()
-    keyframes = extract_keyframes(_velocities(speed), gripper, FREQ)
-    assert keyframes.tolist() == expected
+    assert _keyframes(speed, gripper) == expected
 
 
 def test_slow_decelerations_count_as_stops_below_the_tolerance_only():
     speed, gripper, _, _ = _synthetic_demo()
     # A tolerance below every still frame's speed (here 0) cannot find a stop: only toggle and end remain.
-    keyframes = extract_keyframes(_velocities(speed), gripper, FREQ, KeyframeConfig(joint_velocity_tol=-1.0))
-    assert keyframes.tolist() == [int(np.argmax(gripper != gripper[0])), len(speed) - 1]
+    keyframes = _keyframes(speed, gripper, joint_velocity_tol=-1.0)
+    assert keyframes == [int(np.argmax(gripper != gripper[0])), len(speed) - 1]
 
 
 def test_stop_needs_motion_since_the_previous_keyframe():
     speed = np.zeros(30)
     gripper = np.ones(30, dtype=bool)
-    assert extract_keyframes(_velocities(speed), gripper, FREQ).tolist() == [29]
+    assert _keyframes(speed, gripper) == [29]
 
 
 def test_refractory_period_merges_jitter_around_a_stop():
@@ -67,32 +79,47 @@ def test_refractory_period_merges_jitter_around_a_stop():
     # stop, a last move to the end.
     speed = np.array([0, 0.5, 0.6, 0.05, 0.2, 0.3, 0.0, 0.0, 0.5, 0.5, 0.0, 0.0, 0.5, 0.5, 0.0, 0.0])
     gripper = np.ones(len(speed), dtype=bool)
-    keyframes = extract_keyframes(_velocities(speed), gripper, FREQ)
-    assert keyframes.tolist() == [3, 10, 15]  # 6 is within 0.2 s (4 frames) of the stop at 3
-    no_refractory = extract_keyframes(_velocities(speed), gripper, FREQ, KeyframeConfig(refractory_s=0.0))
-    assert no_refractory.tolist() == [3, 6, 10, 15]
+    assert _keyframes(speed, gripper) == [3, 10, 15]  # 6 is within 0.2 s (4 frames) of the stop at 3
+    assert _keyframes(speed, gripper, refractory_s=0.0) == [3, 6, 10, 15]
 
 
 def test_refractory_period_scales_with_control_frequency():
-    speed = np.array([0, 0.5, 0.05, 0.3, 0.3, 0.3, 0.0, 0.3, 0.0, 0.0])
+    speed = np.array([0, 0.5, 0.05, 0.3, 0.3, 0.3, 0.0, 0.5, 0.5, 0.0, 0.0])
     gripper = np.ones(len(speed), dtype=bool)
     # 0.2 s is 4 frames at 20 Hz (the stop at 6 is blocked) but 2 frames at 10 Hz (it counts).
-    assert 6 not in extract_keyframes(_velocities(speed), gripper, 20.0).tolist()
-    assert 6 in extract_keyframes(_velocities(speed), gripper, 10.0).tolist()
+    assert 6 not in _keyframes(speed, gripper, 20.0)
+    assert 6 in _keyframes(speed, gripper, 10.0)
 
 
 def test_keyframe_directly_before_the_last_one_is_dropped():
     speed = np.array([0, 0.5, 0.5, 0.5, 0.0, 0.0])
     gripper = np.array([True, True, True, True, True, False])  # toggle at the last state
     gripper_earlier = np.array([True, True, True, True, False, False])  # toggle one before the last
-    assert extract_keyframes(_velocities(speed), gripper, FREQ).tolist() == [5]
-    assert extract_keyframes(_velocities(speed), gripper_earlier, FREQ).tolist() == [5]
+    assert _keyframes(speed, gripper) == [5]
+    assert _keyframes(speed, gripper_earlier) == [5]
 
 
 def test_toggle_while_moving_is_a_keyframe():
     speed = np.array([0, 0.5, 0.5, 0.5, 0.5, 0.5, 0.0, 0.0])
     gripper = np.array([True, True, True, False, False, False, False, False])
-    assert extract_keyframes(_velocities(speed), gripper, FREQ).tolist() == [3, 7]
+    assert _keyframes(speed, gripper) == [3, 7]
+
+
+def test_a_stop_followed_by_a_twitch_merges_into_the_next_keyframe_at_the_same_pose():
+    # arrive and stop at 6, a contact makes the arm twitch (7 mm) and settle, then the gripper opens at 14.
+    speed = [0, 0.5, 0.8, 0.8, 0.5, 0.2, 0.0, 0.0, 0.0, 0.15, 0.15, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.5, 0.5, 0.0, 0.0]
+    gripper = [False] * 14 + [True] * 8
+    assert _keyframes(speed, gripper) == [14, 21]
+    # A real move (here 5 cm) between the stop and the toggle keeps both.
+    assert _keyframes(speed, gripper, same_pose_m=0.005) == [6, 14, 21]
+
+
+def test_a_release_followed_by_waiting_until_the_end_is_one_keyframe():
+    speed = [0, 0.5, 0.8, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    gripper = [False] * 5 + [True] * 5  # release at 5, the demo ends at 9 without moving
+    assert _keyframes(speed, gripper) == [9]
+    regrasp = [False] * 5 + [True] * 3 + [False] * 2  # open at 5, close again at 8: both are actions
+    assert _keyframes(speed, regrasp) == [5, 9]  # the re-close is carried by the last state (closed)
 
 
 def test_ignore_collision_is_read_from_the_frame_before_the_keyframe():
@@ -104,9 +131,11 @@ def test_ignore_collision_is_read_from_the_frame_before_the_keyframe():
 
 def test_bad_shapes_and_frequency_are_rejected():
     with pytest.raises(ValueError, match="expected joint_velocities"):
-        extract_keyframes(np.zeros((10, 7)), np.ones(9, dtype=bool), FREQ)
+        extract_keyframes(np.zeros((10, 7)), np.ones(9, dtype=bool), np.zeros((10, 7)), FREQ)
+    with pytest.raises(ValueError, match="expected joint_velocities"):
+        extract_keyframes(np.zeros((10, 7)), np.ones(10, dtype=bool), np.zeros((10, 3)), FREQ)
     with pytest.raises(ValueError, match="control_freq must be > 0"):
-        extract_keyframes(np.zeros((10, 7)), np.ones(10, dtype=bool), 0.0)
+        extract_keyframes(np.zeros((10, 7)), np.ones(10, dtype=bool), np.zeros((10, 7)), 0.0)
 
 
 def test_keyframe_labels_point_at_the_next_keyframe():

@@ -103,7 +103,7 @@ class Keyframes:
 
     @classmethod
     def from_trajectory(cls, traj: Trajectory, config: KeyframeConfig = KeyframeConfig()) -> "Keyframes":
-        index = extract_keyframes(traj.qvel[:, :ARM_JOINTS], traj.gripper_open, traj.control_freq, config)
+        index = extract_keyframes(traj.qvel[:, :ARM_JOINTS], traj.gripper_open, traj.tcp_pose, traj.control_freq, config)
         if len(index) == 0:
             raise ValueError(f"trajectory of seed {traj.seed} has no actions, hence no keyframes")
         ignore = keyframe_ignore_collision(index, traj.ignore_collision)
