@@ -188,12 +188,12 @@ def _read_nested(group: h5py.Group) -> NestedArrays:
     return {k: _read_nested(v) if isinstance(v, h5py.Group) else v[()] for k, v in group.items()}
 
 
-def _leaf_lengths(tree: NestedArrays, prefix: str = "") -> Iterator[tuple[str, int]]:
-    for k, v in tree.items():
-        if isinstance(v, dict):
-            yield from _leaf_lengths(v, f"{prefix}{k}/")
+def _dataset_lengths(group: h5py.Group, prefix: str = "") -> Iterator[tuple[str, int]]:
+    for k, v in group.items():
+        if isinstance(v, h5py.Group):
+            yield from _dataset_lengths(v, f"{prefix}{k}/")
         else:
-            yield f"{prefix}{k}", len(v)
+            yield f"{prefix}{k}", v.shape[0] if v.shape else 0
 
 
 def _to_json(value: Any) -> Any:
@@ -316,37 +316,34 @@ def read_record(json_path: str | Path) -> dict:
         block = record["sam2act_ms"]
         episode = record["episodes"][0]
         seed = int(episode["episode_seed"])
+        h5_path = json_path.with_name(block["h5_file"])
+        expected = (block["h5_bytes"], block["h5_sha256"], episode["elapsed_steps"], block["num_keyframes"])
     except (OSError, ValueError, KeyError, IndexError, TypeError) as e:
         raise CorruptEpisodeError(f"{json_path}: unreadable commit record ({e!r})") from e
     if block.get("format_version") != FORMAT_VERSION:
         raise CorruptEpisodeError(
             f"{json_path}: format_version {block.get('format_version')!r}, this reader needs {FORMAT_VERSION}"
         )
-    h5_path = json_path.with_name(block["h5_file"])
     if not h5_path.is_file():
         raise CorruptEpisodeError(f"{json_path}: its trajectory {h5_path.name} is missing")
-    if h5_path.stat().st_size != block["h5_bytes"] or _sha256(h5_path) != block["h5_sha256"]:
+    if h5_path.stat().st_size != expected[0] or _sha256(h5_path) != expected[1]:
         raise CorruptEpisodeError(f"{h5_path}: size or sha256 differs from its commit record (partial write?)")
     try:
         with h5py.File(h5_path, "r") as f:
             g = f[f"traj_{seed}"]
             num_steps = g["actions"].shape[0]
-            bad = [(n, k) for n, k in _leaf_lengths(_shapes(g["env_states"])) if k != num_steps + 1]
+            bad = [(n, k) for n, k in _dataset_lengths(g["env_states"]) if k != num_steps + 1]
             kf = g["keyframes/index"][()]
             frames = g["rendered_obs/frame_index"][()]
     except (OSError, KeyError) as e:
         raise CorruptEpisodeError(f"{h5_path}: unreadable trajectory ({e!r})") from e
     if bad:
         raise CorruptEpisodeError(f"{h5_path}: env_states {bad} should have {num_steps + 1} rows")
-    if num_steps != episode["elapsed_steps"] or len(kf) != block["num_keyframes"]:
+    if (num_steps, len(kf)) != expected[2:]:
         raise CorruptEpisodeError(f"{h5_path}: step or keyframe count differs from its commit record")
     if len(kf) == 0 or kf.min() < 1 or kf.max() > num_steps or not np.all(np.isin(kf, frames)):
         raise CorruptEpisodeError(f"{h5_path}: keyframes {kf.tolist()} invalid for {num_steps} steps")
     return record
-
-
-def _shapes(group: h5py.Group) -> NestedArrays:
-    return {k: _shapes(v) if isinstance(v, h5py.Group) else np.empty(v.shape[:1]) for k, v in group.items()}
 
 
 def episode_status(task_dir: str | Path, seed: int) -> tuple[str, str]:
