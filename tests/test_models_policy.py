@@ -1,0 +1,190 @@
+"""The SAM2Act policy end to end: shapes on both configs, the memory hook, the ablations, overfitting, predict."""
+from __future__ import annotations
+
+import pytest
+import torch
+
+from model_batches import PAPER_CONFIG, cpu_config, synthetic_batch
+from sam2act_ms.geometry.synthetic import tabletop_observation
+from sam2act_ms.models import build_policy, gripper_open_from_fingers, load_model_config, make_proprio
+from sam2act_ms.models.upsampler import MultiResUpsampler, SingleConvexUpsampler
+
+ACTION_KEYS = {"position": ((3,), torch.float32), "quaternion": ((4,), torch.float32),
+               "gripper_open": ((), torch.bool), "ignore_collision": ((), torch.bool)}
+
+
+def _check_outputs(out: dict, cfg, batch_size: int, with_action: bool) -> None:
+    s, bins = cfg.render.img_size, cfg.heads.rotation_bins
+    expected = {"coarse_logits": (batch_size, 3, s, s), "fine_logits": (batch_size, 3, s, s),
+                "fine_center": (batch_size, 3), "fine_point": (batch_size, 3),
+                "rotation_logits": (batch_size, 3, bins), "gripper_logits": (batch_size, 2),
+                "collision_logits": (batch_size, 2)}
+    for key, shape in expected.items():
+        assert out[key].shape == shape and out[key].dtype == torch.float32, key
+        assert torch.isfinite(out[key]).all(), key
+    if with_action:
+        for key, (shape, dtype) in ACTION_KEYS.items():
+            assert out[key].shape == (batch_size, *shape) and out[key].dtype == dtype, key
+        lo, hi = torch.tensor(cfg.render.scene_lo), torch.tensor(cfg.render.scene_hi)
+        assert ((out["position"] >= lo - 1e-4) & (out["position"] <= hi + 1e-4)).all()
+        assert torch.allclose(out["quaternion"].norm(dim=-1), torch.ones(batch_size), atol=1e-5)
+
+
+def test_cpu_config_training_step_and_inference_shapes():
+    torch.manual_seed(0)
+    cfg = cpu_config()
+    policy = build_policy(cfg)
+    batch = synthetic_batch(cfg, 3)
+    loss, metrics = policy.compute_loss(batch)
+    assert loss.dim() == 0 and torch.isfinite(loss)
+    assert set(metrics) >= {"coarse_heatmap", "fine_heatmap", "rot_x", "rot_y", "rot_z", "gripper", "collision"}
+    loss.backward()
+    no_grad = [n for n, p in policy.named_parameters()
+               if p.requires_grad and (p.grad is None or p.grad.abs().sum() == 0)]
+    assert no_grad == []  # every trainable weight, SAM2 level projections included, is on the loss path
+
+    policy.eval()
+    with torch.no_grad():
+        out = policy(batch)
+    _check_outputs(out, cfg, 3, with_action=True)
+    # inference centres the fine views on the coarse prediction
+    assert torch.equal(out["fine_center"], policy.forward_coarse(batch).point_cube)
+
+
+def test_paper_config_forward_batch_one():
+    torch.manual_seed(0)
+    cfg = load_model_config(PAPER_CONFIG)
+    policy = build_policy(cfg).eval()
+    assert policy.encoder.size == "base_plus" and cfg.mvt.token_dim == 128 and cfg.token_grid == 16
+    batch = synthetic_batch(cfg, 1)
+    with torch.no_grad():
+        out = policy(batch)
+    _check_outputs(out, cfg, 1, with_action=True)
+
+
+def test_token_transform_hook_sits_between_encode_and_decode():
+    torch.manual_seed(0)
+    cfg = cpu_config()
+    policy = build_policy(cfg).eval()
+    batch = synthetic_batch(cfg, 2)
+    with torch.no_grad():
+        plain = policy.forward_coarse(batch)
+        same = policy.forward_coarse(batch, token_transform=lambda t: t.clone())
+        seen = []
+        zeroed = policy.forward_coarse(batch, token_transform=lambda t: seen.append(t.shape) or torch.zeros_like(t))
+    assert seen == [(2, 3, cfg.mvt.token_dim, cfg.token_grid, cfg.token_grid)]
+    assert torch.equal(plain.heatmap_logits, same.heatmap_logits)
+    assert not torch.allclose(plain.heatmap_logits, zeroed.heatmap_logits)
+    assert torch.equal(plain.feats.tokens, zeroed.feats.tokens)  # feats stay memoryless
+    assert torch.equal(policy.coarse.decode(zeroed.feats), plain.heatmap_logits)
+
+
+@pytest.mark.parametrize("overrides,upsampler_type,has_encoder,uses_levels", [
+    ((), MultiResUpsampler, True, True),
+    (("upsampler.mode=single",), SingleConvexUpsampler, True, False),  # original RVT-2 convex upsampling
+    (("upsampler.use_encoder_levels=false",), MultiResUpsampler, True, False),  # no multi-resolution inputs
+    (("encoder.enabled=false", "upsampler.mode=single"), SingleConvexUpsampler, False, False),  # RVT-2 baseline
+])
+def test_ablation_switches_build_train_and_run(overrides, upsampler_type, has_encoder, uses_levels):
+    torch.manual_seed(0)
+    cfg = cpu_config(*overrides)
+    policy = build_policy(cfg)
+    assert isinstance(policy.coarse.upsampler, upsampler_type)
+    assert (policy.encoder is not None) == has_encoder
+    batch = synthetic_batch(cfg, 2)
+    loss, _ = policy.compute_loss(batch)
+    loss.backward()
+    assert torch.isfinite(loss)
+
+    policy.eval()
+    with torch.no_grad():
+        coarse = policy.forward_coarse(batch)
+        _check_outputs(policy(batch), cfg, 2, with_action=True)
+        assert (len(coarse.feats.skips) == 2) == uses_levels
+        if uses_levels:  # the SAM2 levels reach the heatmap
+            bumped = type(coarse.feats)(coarse.feats.tokens, tuple(s + 1.0 for s in coarse.feats.skips))
+            assert not torch.allclose(policy.coarse.decode(bumped), coarse.heatmap_logits)
+
+
+@pytest.fixture
+def one_thread():
+    """The overfit loops are many small steps: on a shared 2-core machine a second intra-op thread mostly spins
+    (5x slower under load), so they run on one and restore the setting."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+def _overfit(cfg, batch, steps: int, lr: float) -> tuple[list[float], torch.Tensor]:
+    """Adam with a linear decay on one batch -> the training losses and the final inference position errors (m)."""
+    policy = build_policy(cfg)
+    params = [p for p in policy.parameters() if p.requires_grad]
+    opt = torch.optim.Adam(params, lr=lr)
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda i: 1.0 - i / steps)
+    losses = []
+    for _ in range(steps):
+        loss, _ = policy.compute_loss(batch)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        sched.step()
+        losses.append(loss.item())
+    policy.eval()
+    with torch.no_grad():
+        out = policy(batch)
+    assert torch.equal(out["gripper_open"], batch["gripper_open"].bool())
+    assert torch.equal(out["ignore_collision"], batch["ignore_collision"].bool())
+    return losses, (out["position"] - batch["target_pos"]).norm(dim=-1)
+
+
+def test_overfits_a_tiny_batch(one_thread):
+    torch.manual_seed(0)
+    cfg = cpu_config()
+    losses, errors = _overfit(cfg, synthetic_batch(cfg, 2), steps=100, lr=2e-3)
+    final = sum(losses[-5:]) / 5
+    assert final < 0.1 * losses[0], (losses[0], final)
+    assert errors.max() < 0.01, errors
+
+
+@pytest.mark.slow
+def test_overfits_a_batch_of_eight(one_thread):
+    torch.manual_seed(0)
+    cfg = cpu_config()
+    losses, errors = _overfit(cfg, synthetic_batch(cfg, 8, seed=3), steps=300, lr=1e-3)
+    assert sum(losses[-10:]) / 10 < 0.1 * losses[0]
+    assert errors.max() < 0.01, errors
+
+
+def test_predict_from_a_maniskill_observation_tracks_keyframes():
+    torch.manual_seed(0)
+    cfg = cpu_config()
+    policy = build_policy(cfg)
+    instruction = "push the button"
+    policy.instructions.register(instruction, torch.randn(cfg.language.max_tokens, cfg.language.text_dim),
+                                 torch.arange(cfg.language.max_tokens) < 4)
+    obs = tabletop_observation(batch=2, size=32, cameras=cfg.render.cameras)
+    obs["agent"] = {"qpos": torch.tensor([[0.0] * 7 + [0.04, 0.04], [0.0] * 7 + [0.01, 0.012]])}
+
+    policy.reset()
+    first = policy.batch_from_obs(obs, instruction, torch.device("cpu"))["proprio"]
+    assert torch.allclose(first, torch.tensor([[1.0, 0.04, 0.04, 1.0], [0.0, 0.01, 0.012, 1.0]]))
+    position, quat, gripper_open, ignore_collision = policy.predict(obs, instruction)
+    assert policy.training  # predict restores the mode
+    for value, (key, (shape, dtype)) in zip((position, quat, gripper_open, ignore_collision), ACTION_KEYS.items()):
+        assert value.shape == (2, *shape) and value.dtype == dtype, key
+    assert policy.keyframe_index == 1
+    second = policy.batch_from_obs(obs, instruction, torch.device("cpu"))["proprio"]
+    assert torch.allclose(second[:, 3], torch.full((2,), 1.0 - 2.0 / 24))
+    policy.reset()
+    assert policy.keyframe_index == 0
+
+
+def test_proprio_features():
+    cfg = cpu_config().proprio
+    fingers = torch.tensor([[0.04, 0.039], [0.04, 0.02], [0.0, 0.0], [0.045, 0.041]])
+    assert gripper_open_from_fingers(fingers).tolist() == [True, False, False, True]
+    proprio = make_proprio(fingers, 24, cfg)
+    assert torch.allclose(proprio[:, 3], torch.full((4,), -1.0))  # last keyframe of a 25-keyframe episode
+    assert proprio[:, 1:3].max() <= 0.04
+    assert torch.allclose(make_proprio(fingers, 100, cfg)[:, 3], proprio[:, 3])  # clamped
