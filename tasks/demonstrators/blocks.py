@@ -14,9 +14,11 @@ def _xy(t) -> np.ndarray:
     return t[0].cpu().numpy()[:2]
 
 
-def pick_and_place(arm: ScriptedArm, block_xy: np.ndarray, goal_xy: np.ndarray, retreat: bool = True) -> None:
-    """Grasp a block from above at ``block_xy`` and set it down at ``goal_xy`` (then lift off, if ``retreat``)."""
-    grasp_z = BLOCK_HALF - GRASP_DEPTH
+def pick_and_place(arm: ScriptedArm, block_xy: np.ndarray, goal_xy: np.ndarray, retreat: bool = True,
+                   block_half: float = BLOCK_HALF) -> None:
+    """Grasp a block (cube of half size ``block_half``) from above at ``block_xy`` and set it down at
+    ``goal_xy`` (then lift off, if ``retreat``)."""
+    grasp_z = block_half - GRASP_DEPTH
     arm.open_gripper()
     arm.move(arm.top_down_pose(np.r_[block_xy, HOVER]))
     arm.move(arm.top_down_pose(np.r_[block_xy, grasp_z]), ignore_collision=True)
@@ -39,9 +41,10 @@ def solve_put_block_back(env, seed: int, variation: int | None = None) -> bool:
     arm = ScriptedArm(env)
     try:
         start, center = _xy(task.start_patch_xy()), _xy(task.center_xy())
-        pick_and_place(arm, start, center)
+        half = task.block_half("block")
+        pick_and_place(arm, start, center, block_half=half)
         press_button(arm)
-        pick_and_place(arm, _xy(task.block.pose.p), start, retreat=False)
+        pick_and_place(arm, _xy(task.block.pose.p), start, retreat=False, block_half=half)
     except PlanningFailed:
         return False
     return final_success(env)
@@ -52,9 +55,11 @@ def solve_rearrange_block(env, seed: int, variation: int | None = None) -> bool:
     task = env.unwrapped
     arm = ScriptedArm(env)
     try:
-        pick_and_place(arm, _xy(task.center_block.pose.p), _xy(task.empty_patch_xy()))
+        pick_and_place(arm, _xy(task.center_block.pose.p), _xy(task.empty_patch_xy()),
+                       block_half=task.block_half("center_block"))
         press_button(arm)
-        pick_and_place(arm, _xy(task.patch_block.pose.p), _xy(task.center_xy()), retreat=False)
+        pick_and_place(arm, _xy(task.patch_block.pose.p), _xy(task.center_xy()), retreat=False,
+                       block_half=task.block_half("patch_block"))
     except PlanningFailed:
         return False
     return final_success(env)

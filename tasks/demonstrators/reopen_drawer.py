@@ -22,9 +22,12 @@ def solve(env, seed: int, variation: int | None = None) -> bool:
     try:
         handle = task.handle_position(k)[0].cpu().numpy()
         arm.move(arm.grasp_pose(APPROACH, CLOSING, handle - PRE_GRASP * APPROACH))
+        # The arm can bump the open drawer on its way (at rest it already touches an open middle or top
+        # drawer): grasp the handle and push from where the drawer is now.
+        handle = task.handle_position(k)[0].cpu().numpy()
         arm.move(arm.grasp_pose(APPROACH, CLOSING, handle), ignore_collision=True)
         arm.close_gripper()
-        shut = handle + (OPEN_Q + PUSH_OVERSHOOT) * APPROACH
+        shut = handle + (float(task.drawer_qpos()[0, k]) + PUSH_OVERSHOOT) * APPROACH
         arm.move(arm.grasp_pose(APPROACH, CLOSING, shut), ignore_collision=True)
         arm.open_gripper()
         arm.move(arm.grasp_pose(APPROACH, CLOSING, shut - PRE_GRASP * APPROACH))

@@ -22,6 +22,9 @@ from mani_skill.utils.scene_builder.table import TableSceneBuilder
 from mani_skill.utils.structs.articulation import Articulation
 from mani_skill.utils.structs.pose import Pose
 
+from tasks.perturbations.sampling import EpisodePerturbation
+from tasks.perturbations.scene import ScenePerturbation, registered_env_id
+
 CAMERA_NAMES: tuple[str, ...] = ("front", "left_shoulder", "right_shoulder", "overhead", "wrist")
 DEFAULT_CAMERA_SIZE = 128
 
@@ -44,30 +47,33 @@ BUTTON_PRESS_DEPTH = 0.003
 BUTTON_REGION = ((-0.12, 0.10), (-0.34, -0.24))
 
 
-def build_button(scene, name: str = "button") -> Articulation:
+def build_button(scene, name: str = "button", scale: float = 1.0) -> Articulation:
     """A spring-return push button: a fixed base and a cap on a vertical prismatic joint held up by a drive.
 
-    The joint coordinate is 0 at rest and negative when pressed (limits [-travel, 0]).
+    The joint coordinate is 0 at rest and negative when pressed (limits [-travel, 0]). ``scale`` scales the
+    geometry; the travel and the press depth stay the same.
     """
+    base_half = np.multiply(BUTTON_BASE_HALF, scale)
+    cap_radius, cap_half_height = BUTTON_CAP_RADIUS * scale, BUTTON_CAP_HALF_HEIGHT * scale
     builder = scene.create_articulation_builder()
     base = builder.create_link_builder()
     base.set_name("button_base")
-    base_pose = sapien.Pose([0, 0, BUTTON_BASE_HALF[2]])
+    base_pose = sapien.Pose([0, 0, base_half[2]])
     base_mat = sapien.render.RenderMaterial(base_color=[0.15, 0.15, 0.17, 1.0], roughness=0.6)
-    base.add_box_collision(base_pose, half_size=BUTTON_BASE_HALF)
-    base.add_box_visual(base_pose, half_size=BUTTON_BASE_HALF, material=base_mat)
+    base.add_box_collision(base_pose, half_size=base_half)
+    base.add_box_visual(base_pose, half_size=base_half, material=base_mat)
 
     cap = builder.create_link_builder(base)
     cap.set_name("button_cap")
     cap_mat = sapien.render.RenderMaterial(base_color=[0.85, 0.1, 0.1, 1.0], roughness=0.4)
     # Cylinders in SAPIEN run along their local x axis: turn them upright.
     upright = sapien.Pose(q=[0.7071068, 0, 0.7071068, 0])
-    cap.add_cylinder_collision(upright, radius=BUTTON_CAP_RADIUS, half_length=BUTTON_CAP_HALF_HEIGHT)
-    cap.add_cylinder_visual(upright, radius=BUTTON_CAP_RADIUS, half_length=BUTTON_CAP_HALF_HEIGHT, material=cap_mat)
+    cap.add_cylinder_collision(upright, radius=cap_radius, half_length=cap_half_height)
+    cap.add_cylinder_visual(upright, radius=cap_radius, half_length=cap_half_height, material=cap_mat)
     cap.set_joint_name("button_joint")
     # The prismatic joint slides along the joint frame's x axis: rotate that axis to world +z.
     z_up = sapien.Pose(q=[0.7071068, 0, -0.7071068, 0])
-    cap_rest_z = 2 * BUTTON_BASE_HALF[2] + BUTTON_CAP_HALF_HEIGHT
+    cap_rest_z = 2 * base_half[2] + cap_half_height
     cap.set_joint_properties(
         type="prismatic",
         limits=[[-BUTTON_TRAVEL, 0.0]],
@@ -84,9 +90,9 @@ def build_button(scene, name: str = "button") -> Articulation:
     return button
 
 
-def button_top_height() -> float:
+def button_top_height(scale: float = 1.0) -> float:
     """World z of the button cap's top surface at rest."""
-    return 2 * BUTTON_BASE_HALF[2] + 2 * BUTTON_CAP_HALF_HEIGHT
+    return (2 * BUTTON_BASE_HALF[2] + 2 * BUTTON_CAP_HALF_HEIGHT) * scale
 
 
 class MemoryBenchEnv(BaseEnv):
@@ -94,6 +100,11 @@ class MemoryBenchEnv(BaseEnv):
 
     Subclasses set ``NUM_VARIATIONS``, ``INSTRUCTION``, ``SUBGOALS`` (latched flag names, in task order) and
     ``ORDERED_SUBGOALS``, and implement ``_load_task_objects``, ``_initialize_task`` and ``_subgoal_conditions``.
+    They build each object named in their Colosseum config at ``self.object_scale(name)``.
+
+    ``perturbation=`` (one Colosseum factor name or a list, see :mod:`tasks.perturbations`) perturbs every
+    episode with draws keyed by the episode seed; ``perturbation_config=`` replaces the task's
+    ``configs/colosseum/<task>.yaml``.
     """
 
     SUPPORTED_ROBOTS = ["panda"]
@@ -105,9 +116,14 @@ class MemoryBenchEnv(BaseEnv):
     SUBGOALS: ClassVar[tuple[str, ...]]
     ORDERED_SUBGOALS: ClassVar[bool] = False
 
-    def __init__(self, *args: Any, robot_uids: str = "panda", robot_init_qpos_noise: float = 0.0, **kwargs: Any):
+    def __init__(self, *args: Any, robot_uids: str = "panda", robot_init_qpos_noise: float = 0.0,
+                 perturbation: str | Sequence[str] | None = None, perturbation_config: str | None = None,
+                 **kwargs: Any):
         self.robot_init_qpos_noise = robot_init_qpos_noise
-        super().__init__(*args, robot_uids=robot_uids, **kwargs)
+        self._perturbation = ScenePerturbation.for_env(registered_env_id(type(self)), perturbation, perturbation_config)
+        self._requested_reconfiguration_freq = kwargs.get("reconfiguration_freq")
+        self._reconfigure_at_next_reset = False
+        super().__init__(*args, robot_uids=robot_uids, **self._perturbation.check_env_kwargs(kwargs))
 
     # ------------------------------------------------------------------ public task facts
     @property
@@ -123,6 +139,36 @@ class MemoryBenchEnv(BaseEnv):
     def variation(self) -> torch.Tensor:
         """(num_envs,) long: the variation of the current episode."""
         return self._variation
+
+    # ------------------------------------------------------------------ perturbations (tasks.perturbations)
+    @property
+    def perturbation(self) -> tuple[str, ...]:
+        """The active Colosseum factors, () for the baseline."""
+        return self._perturbation.factors
+
+    @property
+    def perturbation_draw(self) -> EpisodePerturbation:
+        """What the active factors drew for the current episode."""
+        return self._perturbation.draw(self)
+
+    def set_perturbation(self, perturbation: str | Sequence[str] | None, perturbation_config: str | None = None):
+        """Switch factors without making a new env; the next reset rebuilds the scene with them."""
+        new = ScenePerturbation.for_env(self._perturbation.env_id, perturbation, perturbation_config)
+        new.check_env_kwargs(dict(num_envs=self.num_envs, reconfiguration_freq=self._requested_reconfiguration_freq))
+        self._perturbation = new
+        self.reconfiguration_freq = 1 if new.rebuilds_scene else (self._requested_reconfiguration_freq or 0)
+        self._reconfigure_at_next_reset = True
+
+    def object_scale(self, name: str) -> float:
+        """Scale of scene object ``name`` this episode (``mo_size`` / ``ro_size``; 1.0 otherwise)."""
+        return self._perturbation.object_scale(self, name)
+
+    def reset(self, seed=None, options=None):
+        self._perturbation.note_reset(seed)
+        if self._reconfigure_at_next_reset:
+            options = dict(options or {}, reconfigure=True)
+            self._reconfigure_at_next_reset = False
+        return super().reset(seed=seed, options=options)
 
     # ------------------------------------------------------------------ sensors
     @property
@@ -150,8 +196,9 @@ class MemoryBenchEnv(BaseEnv):
     def _load_scene(self, options: dict) -> None:
         self.table_scene = TableSceneBuilder(self, robot_init_qpos_noise=self.robot_init_qpos_noise)
         self.table_scene.build()
-        self.button = build_button(self.scene)
+        self.button = build_button(self.scene, scale=self.object_scale("button"))
         self._load_task_objects(options)
+        self._perturbation.load_scene(self)
 
     def _load_task_objects(self, options: dict) -> None:
         raise NotImplementedError
@@ -176,6 +223,7 @@ class MemoryBenchEnv(BaseEnv):
         self.button.set_qpos(torch.zeros(b, 1, device=self.device))
         self.button.set_qvel(torch.zeros(b, 1, device=self.device))
         self._initialize_task(env_idx, options)
+        self._perturbation.initialize_episode(self)
 
     def _choose_variation(self, env_idx: torch.Tensor, options: dict) -> torch.Tensor:
         # Always draw from the episode RNG, so the rest of the scene for a seed is the same whichever way the
@@ -247,10 +295,14 @@ class MemoryBenchEnv(BaseEnv):
             self._latched[idx] = torch.as_tensor(task["latched"], device=self.device).bool()
 
     # ------------------------------------------------------------------ helpers for demonstrators and tests
+    def block_half(self, name: str) -> float:
+        """Half size of the cube ``name`` this episode (the blocks of the block tasks)."""
+        return BLOCK_HALF * self.object_scale(name)
+
     def button_press_target(self) -> torch.Tensor:
         """(num_envs, 3) world point on top of the button cap centre."""
         p = self.button.pose.p.clone()
-        p[:, 2] = button_top_height()
+        p[:, 2] = button_top_height(self.object_scale("button"))
         return p
 
 
@@ -267,36 +319,37 @@ ON_SPOT_XY = 0.03  # a block is on a patch / at a spot when its centre is this c
 LEFT_SPOT_XY = 0.05  # a block has left a spot when its centre is farther than this
 
 
-def build_patch(scene, name: str, color: Sequence[float], xy: Sequence[float]):
+def build_patch(scene, name: str, color: Sequence[float], xy: Sequence[float], scale: float = 1.0):
     """A flat, collision-free coloured square on the table top."""
     from mani_skill.utils.building import actors
 
-    return actors.build_box(scene, half_sizes=list(PATCH_HALF), color=list(color), name=name, body_type="kinematic",
-                            add_collision=False, initial_pose=sapien.Pose([xy[0], xy[1], PATCH_HALF[2]]))
+    half = [h * scale for h in PATCH_HALF]
+    return actors.build_box(scene, half_sizes=half, color=list(color), name=name, body_type="kinematic",
+                            add_collision=False, initial_pose=sapien.Pose([xy[0], xy[1], half[2]]))
 
 
-def build_block(scene, name: str, color: Sequence[float], xy: Sequence[float]):
+def build_block(scene, name: str, color: Sequence[float], xy: Sequence[float], half: float = BLOCK_HALF):
     from mani_skill.utils.building import actors
 
-    return actors.build_cube(scene, half_size=BLOCK_HALF, color=list(color), name=name,
-                             initial_pose=sapien.Pose([xy[0], xy[1], BLOCK_HALF]))
+    return actors.build_cube(scene, half_size=half, color=list(color), name=name,
+                             initial_pose=sapien.Pose([xy[0], xy[1], half]))
 
 
-def place_blocks(block, xy: torch.Tensor) -> None:
-    """Put ``block`` upright and at rest on the table at (B, 2) positions ``xy``."""
+def place_blocks(block, xy: torch.Tensor, half: float = BLOCK_HALF) -> None:
+    """Put ``block`` (cube of half size ``half``) upright and at rest on the table at (B, 2) positions ``xy``."""
     b = xy.shape[0]
     p = torch.zeros(b, 3, device=xy.device)
     p[:, :2] = xy
-    p[:, 2] = BLOCK_HALF
+    p[:, 2] = half
     block.set_pose(Pose.create_from_pq(p))
     block.set_linear_velocity(torch.zeros(b, 3, device=xy.device))
     block.set_angular_velocity(torch.zeros(b, 3, device=xy.device))
 
 
-def on_spot(block, xy: torch.Tensor) -> torch.Tensor:
+def on_spot(block, xy: torch.Tensor, half: float = BLOCK_HALF) -> torch.Tensor:
     """(B,) bool: the block rests on the table (not lifted) with its centre within ON_SPOT_XY of ``xy`` (B, 2)."""
     p = block.pose.p
-    return (torch.linalg.norm(p[:, :2] - xy, dim=1) < ON_SPOT_XY) & (p[:, 2] < BLOCK_HALF + 0.01)
+    return (torch.linalg.norm(p[:, :2] - xy, dim=1) < ON_SPOT_XY) & (p[:, 2] < half + 0.01)
 
 
 def left_spot(block, xy: torch.Tensor) -> torch.Tensor:

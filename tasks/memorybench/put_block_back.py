@@ -35,13 +35,13 @@ class PutBlockBackEnv(MemoryBenchEnv):
     SUBGOALS = ("left_patch", "at_center", "button_pressed")
 
     def _load_task_objects(self, options: dict) -> None:
-        self.patches = [build_patch(self.scene, f"patch_{i}", c, xy) for i, (c, xy) in
-                        enumerate(zip(PATCH_COLORS, PATCH_XY))]
-        self.center_patch = build_patch(self.scene, "center", CENTER_COLOR, CENTER_XY)
-        self.block = build_block(self.scene, "block", BLOCK_COLOR, PATCH_XY[0])
+        self.patches = [build_patch(self.scene, f"patch_{i}", c, xy, self.object_scale(f"patch_{i}"))
+                        for i, (c, xy) in enumerate(zip(PATCH_COLORS, PATCH_XY))]
+        self.center_patch = build_patch(self.scene, "center", CENTER_COLOR, CENTER_XY, self.object_scale("center"))
+        self.block = build_block(self.scene, "block", BLOCK_COLOR, PATCH_XY[0], self.block_half("block"))
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
-        place_blocks(self.block, self.start_patch_xy()[env_idx])
+        place_blocks(self.block, self.start_patch_xy()[env_idx], self.block_half("block"))
 
     def start_patch_xy(self) -> torch.Tensor:
         """(num_envs, 2) xy of the patch the block started on."""
@@ -53,11 +53,11 @@ class PutBlockBackEnv(MemoryBenchEnv):
     def _subgoal_conditions(self) -> dict[str, torch.Tensor]:
         return dict(
             left_patch=left_spot(self.block, self.start_patch_xy()),
-            at_center=on_spot(self.block, self.center_xy()),
+            at_center=on_spot(self.block, self.center_xy(), self.block_half("block")),
             button_pressed=self.button_pressed_now(),
         )
 
     def _task_success(self, latched: dict[str, torch.Tensor]) -> torch.Tensor:
-        back_home = on_spot(self.block, self.start_patch_xy())
+        back_home = on_spot(self.block, self.start_patch_xy(), self.block_half("block"))
         released = ~self.agent.is_grasping(self.block)
         return super()._task_success(latched) & back_home & released

@@ -30,14 +30,17 @@ class RearrangeBlockEnv(MemoryBenchEnv):
     SUBGOALS = ("center_block_left", "button_pressed", "patch_block_left")
 
     def _load_task_objects(self, options: dict) -> None:
-        self.patches = [build_patch(self.scene, f"patch_{i}", PATCH_COLOR, xy) for i, xy in enumerate(PATCH_XY)]
+        self.patches = [build_patch(self.scene, f"patch_{i}", PATCH_COLOR, xy, self.object_scale(f"patch_{i}"))
+                        for i, xy in enumerate(PATCH_XY)]
         # Identical blocks: their names are for the simulator only, never shown to the policy.
-        self.patch_block = build_block(self.scene, "patch_block", BLOCK_COLOR, PATCH_XY[0])
-        self.center_block = build_block(self.scene, "center_block", BLOCK_COLOR, CENTER_XY)
+        self.patch_block = build_block(self.scene, "patch_block", BLOCK_COLOR, PATCH_XY[0],
+                                       self.block_half("patch_block"))
+        self.center_block = build_block(self.scene, "center_block", BLOCK_COLOR, CENTER_XY,
+                                        self.block_half("center_block"))
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
-        place_blocks(self.patch_block, self.occupied_patch_xy()[env_idx])
-        place_blocks(self.center_block, self.center_xy()[env_idx])
+        place_blocks(self.patch_block, self.occupied_patch_xy()[env_idx], self.block_half("patch_block"))
+        place_blocks(self.center_block, self.center_xy()[env_idx], self.block_half("center_block"))
 
     def occupied_patch_xy(self) -> torch.Tensor:
         """(num_envs, 2) xy of the patch that holds a block at the start."""
@@ -57,6 +60,7 @@ class RearrangeBlockEnv(MemoryBenchEnv):
         )
 
     def _task_success(self, latched: dict[str, torch.Tensor]) -> torch.Tensor:
-        placed = on_spot(self.center_block, self.empty_patch_xy()) & on_spot(self.patch_block, self.center_xy())
+        placed = (on_spot(self.center_block, self.empty_patch_xy(), self.block_half("center_block"))
+                  & on_spot(self.patch_block, self.center_xy(), self.block_half("patch_block")))
         released = ~(self.agent.is_grasping(self.center_block) | self.agent.is_grasping(self.patch_block))
         return super()._task_success(latched) & placed & released

@@ -40,15 +40,23 @@ def cabinet_pose() -> sapien.Pose:
     return sapien.Pose([CABINET_X, CABINET_FRONT_Y, 0.0], CABINET_YAW_Q)
 
 
-def drawer_center_z(k: int) -> float:
-    return PLINTH_HEIGHT + DRAWER_GAP + k * (DRAWER_HEIGHT + DRAWER_GAP) + DRAWER_HEIGHT / 2
+def drawer_center_z(k: int, scale: float = 1.0) -> float:
+    return (PLINTH_HEIGHT + DRAWER_GAP + k * (DRAWER_HEIGHT + DRAWER_GAP) + DRAWER_HEIGHT / 2) * scale
 
 
-def build_cabinet(scene, name: str = "cabinet") -> Articulation:
-    """A fixed cabinet of three prismatic drawers, each with a bar handle, built from boxes only."""
+def build_cabinet(scene, name: str = "cabinet", scale: float = 1.0) -> Articulation:
+    """A fixed cabinet of three prismatic drawers, each with a bar handle, built from boxes only.
+
+    ``scale`` scales the geometry about the cabinet frame's origin (the middle of the drawer fronts, on the
+    table); the drawers' travel stays the same."""
     body_mat = sapien.render.RenderMaterial(base_color=[0.55, 0.42, 0.30, 1.0], roughness=0.7)
     front_mat = sapien.render.RenderMaterial(base_color=[0.78, 0.66, 0.50, 1.0], roughness=0.6)
     handle_mat = sapien.render.RenderMaterial(base_color=[0.2, 0.2, 0.22, 1.0], roughness=0.3, metallic=0.6)
+
+    def add_box(link, centre, half, material) -> None:
+        pose = sapien.Pose([c * scale for c in centre])
+        link.add_box_collision(pose, half_size=[h * scale for h in half])
+        link.add_box_visual(pose, half_size=[h * scale for h in half], material=material)
 
     builder = scene.create_articulation_builder()
     body = builder.create_link_builder()
@@ -64,9 +72,7 @@ def build_cabinet(scene, name: str = "cabinet") -> Articulation:
         "right": ([0, -CABINET_WIDTH / 2 + WALL / 2, total_height / 2], [CABINET_DEPTH / 2, WALL / 2, total_height / 2]),
     }
     for centre, half in panels.values():
-        pose = sapien.Pose([cx + centre[0], centre[1], centre[2]])
-        body.add_box_collision(pose, half_size=half)
-        body.add_box_visual(pose, half_size=half, material=body_mat)
+        add_box(body, [cx + centre[0], centre[1], centre[2]], half, body_mat)
 
     inner_half_y = CABINET_WIDTH / 2 - WALL - 0.004
     tray_depth = CABINET_DEPTH - WALL - 0.02
@@ -75,9 +81,7 @@ def build_cabinet(scene, name: str = "cabinet") -> Articulation:
         drawer.set_name(f"drawer_{k}")
         z = drawer_center_z(k)
         # Link frame at the centre of the drawer front panel when shut.
-        front_half = [WALL / 2, inner_half_y, DRAWER_HEIGHT / 2]
-        drawer.add_box_collision(sapien.Pose([WALL / 2, 0, 0]), half_size=front_half)
-        drawer.add_box_visual(sapien.Pose([WALL / 2, 0, 0]), half_size=front_half, material=front_mat)
+        add_box(drawer, [WALL / 2, 0, 0], [WALL / 2, inner_half_y, DRAWER_HEIGHT / 2], front_mat)
         # Tray (visual and collision; it only touches the cabinet body, its parent, so no contact is simulated).
         for centre, half in (
             ([tray_depth / 2, 0, -DRAWER_HEIGHT / 2 + WALL / 2], [tray_depth / 2, inner_half_y, WALL / 2]),
@@ -85,24 +89,19 @@ def build_cabinet(scene, name: str = "cabinet") -> Articulation:
             ([tray_depth / 2, -inner_half_y + WALL / 2, 0], [tray_depth / 2, WALL / 2, DRAWER_HEIGHT / 2 - 0.01]),
             ([tray_depth - WALL / 2, 0, 0], [WALL / 2, inner_half_y, DRAWER_HEIGHT / 2 - 0.01]),
         ):
-            drawer.add_box_collision(sapien.Pose(centre), half_size=half)
-            drawer.add_box_visual(sapien.Pose(centre), half_size=half, material=front_mat)
+            add_box(drawer, centre, half, front_mat)
         # Bar handle on two posts.
-        bar = sapien.Pose([-HANDLE_STANDOFF, 0, 0])
-        drawer.add_box_collision(bar, half_size=HANDLE_HALF)
-        drawer.add_box_visual(bar, half_size=HANDLE_HALF, material=handle_mat)
+        add_box(drawer, [-HANDLE_STANDOFF, 0, 0], HANDLE_HALF, handle_mat)
         for side in (-1, 1):
-            post = sapien.Pose([-HANDLE_STANDOFF / 2, side * (HANDLE_HALF[1] - 0.008), 0])
-            half = [HANDLE_STANDOFF / 2, 0.006, 0.006]
-            drawer.add_box_collision(post, half_size=half)
-            drawer.add_box_visual(post, half_size=half, material=handle_mat)
+            add_box(drawer, [-HANDLE_STANDOFF / 2, side * (HANDLE_HALF[1] - 0.008), 0],
+                    [HANDLE_STANDOFF / 2, 0.006, 0.006], handle_mat)
         drawer.set_joint_name(f"drawer_{k}_joint")
         # The joint slides along its frame's x axis; yaw it by 180 degrees so positive q opens towards -x.
         yaw180 = [0.0, 0.0, 0.0, 1.0]
         drawer.set_joint_properties(
             type="prismatic",
             limits=[[0.0, DRAWER_TRAVEL]],
-            pose_in_parent=sapien.Pose([0.0, 0.0, z], yaw180),
+            pose_in_parent=sapien.Pose([0.0, 0.0, z * scale], yaw180),
             pose_in_child=sapien.Pose(q=yaw180),
             friction=0.0,
             damping=8.0,
@@ -123,7 +122,7 @@ class ReopenDrawerEnv(MemoryBenchEnv):
     ORDERED_SUBGOALS = True
 
     def _load_task_objects(self, options: dict) -> None:
-        self.cabinet = build_cabinet(self.scene)
+        self.cabinet = build_cabinet(self.scene, scale=self.object_scale("cabinet"))
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
         b = len(env_idx)
@@ -155,8 +154,9 @@ class ReopenDrawerEnv(MemoryBenchEnv):
         if not 0 <= k < NUM_DRAWERS:
             raise ValueError(f"drawer index {k} out of range: allowed 0..{NUM_DRAWERS - 1}")
         q = self.drawer_qpos()[:, k]
+        scale = self.object_scale("cabinet")
         p = torch.zeros(self.num_envs, 3, device=self.device)
         p[:, 0] = CABINET_X
-        p[:, 1] = CABINET_FRONT_Y - HANDLE_STANDOFF - q
-        p[:, 2] = drawer_center_z(k)
+        p[:, 1] = CABINET_FRONT_Y - HANDLE_STANDOFF * scale - q
+        p[:, 2] = drawer_center_z(k, scale)
         return p

@@ -1,0 +1,76 @@
+"""Contact sheet of the Colosseum perturbations of one task: the front camera at reset, for every setting
+(``none``, the 14 factors, ``all``) and two seeds side by side.
+
+    python -m tasks.gallery --task PutBlockBack-v1 --out docs/colosseum_putblockback.png [--seeds 0 1] [--size 192]
+
+A factor that does not apply to the task gets a grey "n/a" cell.
+"""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import cv2
+import gymnasium as gym
+import numpy as np
+from tqdm import tqdm
+
+import tasks
+from sam2act_ms.utils.io import write_bytes_atomic
+from tasks.perturbations import SETTINGS, applicable_factors
+
+LABEL_HEIGHT = 22
+COLUMNS = 4
+
+
+def render_settings(env_id: str, seeds: list[int], size: int = 192) -> dict[str, list[np.ndarray] | None]:
+    """{setting: [front RGB (size, size, 3) uint8 per seed], or None where the factor does not apply}."""
+    env = gym.make(env_id, obs_mode="rgb", render_backend="cpu",
+                   sensor_configs={"front": dict(width=size, height=size)})
+    applicable = set(applicable_factors(env_id)) | {"none", "all"}
+    images: dict[str, list[np.ndarray] | None] = {}
+    for setting in tqdm(SETTINGS, desc=f"gallery {env_id}"):
+        if setting not in applicable:
+            images[setting] = None
+            continue
+        env.unwrapped.set_perturbation(setting)
+        images[setting] = [env.reset(seed=seed)[0]["sensor_data"]["front"]["rgb"][0].numpy() for seed in seeds]
+    env.close()
+    return images
+
+
+def contact_sheet(images: dict[str, list[np.ndarray] | None], size: int, num_seeds: int) -> np.ndarray:
+    """(rows * (LABEL_HEIGHT + size), COLUMNS * num_seeds * size, 3) uint8: one labelled cell per setting."""
+    cell_w, cell_h = num_seeds * size, LABEL_HEIGHT + size
+    rows = -(-len(images) // COLUMNS)
+    sheet = np.full((rows * cell_h, COLUMNS * cell_w, 3), 255, dtype=np.uint8)
+    for i, (setting, shots) in enumerate(images.items()):
+        y, x = (i // COLUMNS) * cell_h, (i % COLUMNS) * cell_w
+        if shots is None:
+            sheet[y + LABEL_HEIGHT:y + cell_h, x:x + cell_w] = 200
+            cv2.putText(sheet, "n/a", (x + cell_w // 2 - 20, y + LABEL_HEIGHT + size // 2), cv2.FONT_HERSHEY_SIMPLEX,
+                        0.8, (90, 90, 90), 2, cv2.LINE_AA)
+        else:
+            sheet[y + LABEL_HEIGHT:y + cell_h, x:x + cell_w] = np.concatenate(shots, axis=1)
+        cv2.putText(sheet, setting, (x + 6, y + LABEL_HEIGHT - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 1,
+                    cv2.LINE_AA)
+    return sheet
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--task", required=True, choices=list(tasks.TASKS))
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
+    parser.add_argument("--size", type=int, default=192, help="pixels per front-camera image")
+    args = parser.parse_args(argv)
+    sheet = contact_sheet(render_settings(args.task, args.seeds, args.size), args.size, len(args.seeds))
+    ok, buffer = cv2.imencode(".png", cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_PNG_COMPRESSION, 9])
+    if not ok:
+        raise RuntimeError("could not encode the contact sheet as PNG")
+    write_bytes_atomic(args.out, buffer.tobytes())
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
