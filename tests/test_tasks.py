@@ -106,6 +106,18 @@ def test_reopen_drawer_subgoals_only_count_in_order():
     env.close()
 
 
+def test_open_drawer_stays_open_while_the_robot_rests():
+    """The scene does not start in contact: an arm held at its rest pose leaves the open drawer where it is."""
+    env = make_state_env("ReopenDrawer-v1")
+    for k in range(NUM_VARIATIONS["ReopenDrawer-v1"]):
+        env.reset(seed=0, options={"variation": k})
+        for _ in range(25):
+            env.step(np.r_[REST_QPOS, 1.0])
+        q = env.unwrapped.drawer_qpos()[0].numpy()
+        assert q[k] > 0.19 and np.delete(q, k).max() < 0.01, (k, q)
+    env.close()
+
+
 class PressCapture(gym.Wrapper):
     """Keeps the env state at reset and at the first step where the button press has latched."""
 

@@ -17,9 +17,11 @@ from tasks.memorybench.base import MemoryBenchEnv
 
 # Cabinet geometry (metres), built in a cabinet frame whose -x axis is the drawers' opening direction and whose
 # origin is on the table at the middle of the shut drawer fronts. The cabinet stands at the robot's left
-# (+y), turned so its drawers open towards -y: the front and right-shoulder cameras see them side-on.
+# (+y), turned so its drawers open towards -y: the front and right-shoulder cameras see them side-on. It stands
+# far enough out that a drawer opened 20 cm stays clear of the Panda's rest pose (at 0.20 an open middle drawer
+# started inside the hand and was shut by the contact, not by the robot).
 CABINET_X = 0.02
-CABINET_FRONT_Y = 0.20
+CABINET_FRONT_Y = 0.35
 CABINET_YAW_Q = [0.7071068, 0.0, 0.0, 0.7071068]  # +90 deg about z: cabinet -x -> world -y
 CABINET_DEPTH = 0.30
 CABINET_WIDTH = 0.32
