@@ -74,13 +74,18 @@ def test_drawer_handle_lands_in_the_expected_pixels(drawer_state):
             scene, box = zoom_in(cube_points, centre), zoom_in(box, centre)
         images = OrthoRenderer(size, splat_radius=1).render(scene, rgb, valid)[0]  # (V, 10, H, W)
         footprint = project_to_views(box, size)[0]  # (8, V, 2) the box corners' pixels
+        views_showing_handle = 0
         for v, view in enumerate(VIEWS):
             xyz = images[v, 0:3].permute(1, 2, 0).reshape(1, -1, 3)
             world = cube.to_world(zoom_out(xyz, centre) if zoomed else xyz).view(size, size, 3)
             shows_handle = ((world - handle[0]).abs() <= HANDLE_HALF).all(-1) & (images[v, 6] >= 0)
             rows, cols = shows_handle.nonzero(as_tuple=True)
-            assert len(rows) >= min_pixels, (name, view)
             lo, hi = footprint[:, v].amin(0).floor() - 1, footprint[:, v].amax(0).ceil() + 1
             assert ((cols >= lo[0]) & (cols <= hi[0]) & (rows >= lo[1]) & (rows <= hi[1])).all(), (name, view)
+            views_showing_handle += int(len(rows) >= min_pixels)
             if zoomed:  # the dark metal bar, not the beige drawer front behind it
+                assert len(rows) >= min_pixels, (name, view)
                 assert (images[v, 3:6].mean(0)[shows_handle] < 0.5).float().mean() > 0.6, view
+        # At the coarse scale the cabinet's side panel (at +y) may hide the handle from the side view; the zoomed
+        # views crop everything beyond 12.5 cm, so they all see it.
+        assert views_showing_handle >= (3 if zoomed else 2), name
