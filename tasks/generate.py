@@ -2,6 +2,7 @@
 
     python -m tasks.generate --task ReopenDrawer-v1 --episodes 100 --out data/demos \\
         [--seed-start S] [--workers W] [--mcap] [--obs-every N] [--image-size PX] [--variation K]
+        [--perturbation FACTOR [FACTOR ...]]
 
 Each seed runs the task's registered demonstrator in a state-only env wrapped in a DemoRecorder, finds the
 keyframes in the dense record, re-renders every ``obs_every``-th state and every keyframe in a second env
@@ -71,7 +72,13 @@ class GenerateConfig:
     """camera width = height in pixels; None keeps the task's default (128)."""
     variation: int | None = None
     """force this variation on every seed; None lets the env draw it from the seed."""
+    perturbation: tuple[str, ...] | None = None
+    """Colosseum factor names applied to both the demo env and the camera env (None: unperturbed)."""
     retry_failed: bool = False
+
+    def env_kwargs(self) -> dict[str, Any]:
+        """gym.make keyword arguments shared by the demo env and the camera env."""
+        return {} if self.perturbation is None else {"perturbation": list(self.perturbation)}
 
     def validate(self) -> None:
         for name in ("episodes", "workers", "obs_every"):
@@ -122,7 +129,8 @@ class EpisodeGenerator:
         """The state-only recording env (a DemoRecorder), built on first use."""
         if self._recorder is None:
             self._recorder = DemoRecorder(
-                gym.make(self.config.task, obs_mode="state_dict", render_backend="none", control_mode="pd_joint_pos")
+                gym.make(self.config.task, obs_mode="state_dict", render_backend="none", control_mode="pd_joint_pos",
+                         **self.config.env_kwargs())
             )
         return self._recorder
 
@@ -130,7 +138,8 @@ class EpisodeGenerator:
     def renderer(self) -> ObservationRenderer:
         """The camera env (an ObservationRenderer), built on first use."""
         if self._renderer is None:
-            self._renderer = ObservationRenderer(self.config.task, image_size=self.config.image_size)
+            self._renderer = ObservationRenderer(self.config.task, image_size=self.config.image_size,
+                                                 **self.config.env_kwargs())
         return self._renderer
 
     def run(self, seed: int) -> dict[str, Any]:
@@ -188,7 +197,7 @@ class EpisodeGenerator:
         }
 
 
-_EPISODE_FIELDS = ("task", "out", "obs_every", "image_size", "variation", "mcap")
+_EPISODE_FIELDS = ("task", "out", "obs_every", "image_size", "variation", "mcap", "perturbation")
 """GenerateConfig fields that shape an episode (the others only choose which seeds run, and how)."""
 
 _WORKER: EpisodeGenerator | None = None
@@ -302,6 +311,7 @@ def generate(config: GenerateConfig, generator: EpisodeGenerator | None = None) 
         obs_every=config.obs_every,
         image_size=config.image_size,
         forced_variation=config.variation,
+        perturbation=list(config.perturbation) if config.perturbation else None,
     )
     write_json_atomic(task_dir / "summary.json", summary)
     return summary
@@ -320,6 +330,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="render every N-th state besides the keyframes")
     parser.add_argument("--image-size", type=int, default=None, help="camera resolution (square); task default")
     parser.add_argument("--variation", type=int, default=None, help="force one variation on every seed")
+    parser.add_argument("--perturbation", nargs="+", default=None, metavar="FACTOR",
+                        help="Colosseum factor(s) applied to the demos and their observations (e.g. light_color, all); "
+                             "use a separate --out per setting")
     parser.add_argument("--retry-failed", action="store_true", help="run seeds recorded as failed again")
     return parser
 
@@ -328,9 +341,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     config = GenerateConfig(**{f.name: getattr(args, f.name) for f in dataclasses.fields(GenerateConfig)})
+    if config.perturbation is not None:
+        config.perturbation = tuple(config.perturbation)
     try:
         config.validate()
         check_task(config.task, config.variation)
+        if config.perturbation is not None:
+            gym.make(config.task, obs_mode="none", render_backend="none", **config.env_kwargs()).close()
     except ValueError as e:
         parser.error(str(e))
     summary = generate(config)
