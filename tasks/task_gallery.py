@@ -16,30 +16,15 @@ from tqdm import tqdm
 import tasks
 from sam2act_ms.utils.io import atomic_path
 from tasks.demos.registry import get_demonstrator
-
-
-class _StateCapture(gym.Wrapper):
-    """Keeps the env state at reset, at the first step of the button press, and after the last step."""
-
-    def reset(self, **kwargs):
-        out = self.env.reset(**kwargs)
-        self.states = {"start": self.env.unwrapped.get_state_dict()}
-        return out
-
-    def step(self, action):
-        out = self.env.step(action)
-        if "press" not in self.states and bool(self.env.unwrapped.evaluate()["button_pressed"][0]):
-            self.states["press"] = self.env.unwrapped.get_state_dict()
-        self.states["end"] = self.env.unwrapped.get_state_dict()
-        return out
+from tasks.memorybench.base import CueStateCapture
 
 
 def render_task_strip(env_id: str, seed: int = 0, size: int = 384) -> np.ndarray:
     """(size, 3*size, 3) uint8 RGB: start | button press | end of the scripted demo."""
-    demo_env = _StateCapture(gym.make(env_id, obs_mode="none", render_backend="none", control_mode="pd_joint_pos"))
+    demo_env = CueStateCapture(gym.make(env_id, obs_mode="none", render_backend="none", control_mode="pd_joint_pos"))
     if not get_demonstrator(env_id)(demo_env, seed, None):
         raise RuntimeError(f"the demonstrator failed on {env_id} seed {seed}; pick another --seed")
-    states = demo_env.states
+    states = dict(demo_env.states, end=demo_env.unwrapped.get_state_dict())
     variation = int(demo_env.unwrapped.variation[0])
     demo_env.close()
 

@@ -11,6 +11,7 @@ import tasks
 from tasks.demonstrators.common import REST_QPOS
 from tasks.demos.registry import get_demonstrator
 from tasks.memorybench import CAMERA_NAMES, MEMORYBENCH_TASKS
+from tasks.memorybench.base import CueStateCapture
 
 NUM_VARIATIONS = {"ReopenDrawer-v1": 3, "PutBlockBack-v1": 4, "RearrangeBlock-v1": 2}
 ANSWER_WORDS = ("bottom", "middle", "top", "red", "green", "blue", "yellow", "left", "right", "first", "second")
@@ -118,22 +119,6 @@ def test_open_drawer_stays_open_while_the_robot_rests():
     env.close()
 
 
-class PressCapture(gym.Wrapper):
-    """Keeps the env state at reset and at the first step where the button press has latched."""
-
-    def reset(self, **kwargs):
-        out = self.env.reset(**kwargs)
-        self.before = self.env.unwrapped.get_state_dict()
-        self.after = None
-        return out
-
-    def step(self, action):
-        out = self.env.step(action)
-        if self.after is None and bool(self.env.unwrapped.evaluate()["button_pressed"][0]):
-            self.after = self.env.unwrapped.get_state_dict()
-        return out
-
-
 @pytest.mark.parametrize("env_id", MEMORYBENCH_TASKS)
 def test_demonstrator_solves_two_seeds(env_id):
     env = make_state_env(env_id)
@@ -165,13 +150,14 @@ def _render_static_cameras(render_env, state: dict) -> np.ndarray:
 @pytest.mark.parametrize("env_id", MEMORYBENCH_TASKS)
 def test_variations_look_identical_after_the_button_and_differ_before(env_id):
     """The non-Markov property: observations after the cue carry no trace of the variation."""
-    env = PressCapture(make_state_env(env_id))
+    env = CueStateCapture(make_state_env(env_id))
     solve = get_demonstrator(env_id)
     before, after, signatures_before, signatures_after = [], [], [], []
     for k in range(NUM_VARIATIONS[env_id]):
         assert solve(env, 7, k)
         u = env.unwrapped
-        for state, signatures, store in ((env.before, signatures_before, before), (env.after, signatures_after, after)):
+        for state, signatures, store in ((env.states["start"], signatures_before, before),
+                                              (env.states["press"], signatures_after, after)):
             u.set_state_dict(state)
             signatures.append(_scene_signature(env_id, u))
             store.append(state)

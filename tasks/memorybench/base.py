@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Any, ClassVar, Sequence
 
+import gymnasium as gym
 import numpy as np
 import sapien
 import torch
@@ -354,3 +355,19 @@ def on_spot(block, xy: torch.Tensor, half: float = BLOCK_HALF) -> torch.Tensor:
 
 def left_spot(block, xy: torch.Tensor) -> torch.Tensor:
     return torch.linalg.norm(block.pose.p[:, :2] - xy, dim=1) > LEFT_SPOT_XY
+
+
+class CueStateCapture(gym.Wrapper):
+    """Keeps the env state at reset (``start``) and at the first step where the button press has latched
+    (``press``): the scene before and right after the memory cue."""
+
+    def reset(self, **kwargs):
+        out = self.env.reset(**kwargs)
+        self.states = {"start": self.env.unwrapped.get_state_dict()}
+        return out
+
+    def step(self, action):
+        out = self.env.step(action)
+        if "press" not in self.states and bool(self.env.unwrapped.evaluate()["button_pressed"][0]):
+            self.states["press"] = self.env.unwrapped.get_state_dict()
+        return out
