@@ -149,7 +149,8 @@ def test_batch_items_are_independent():
 def test_heatmap_mask_is_shift_invariant_and_bounded():
     logits = torch.randn(3, 1, 16, 24)
     mask = heatmap_mask(logits, (16, 24))
-    torch.testing.assert_close(heatmap_mask(logits + 7.0, (16, 24)), mask)
+    # float32 softmax rounds differently after a shift; the mask is in [-10, 10], so 1e-4 is exact enough
+    torch.testing.assert_close(heatmap_mask(logits + 7.0, (16, 24)), mask, atol=1e-4, rtol=0)
     assert mask.min() >= -10 and mask.max() == pytest.approx(10.0)
     assert heatmap_mask(logits, (32, 48)).shape == (3, 1, 32, 48)
 
