@@ -1,0 +1,60 @@
+"""Replay samples (``sam2act_ms.data.replay``) -> the policy's training batches."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import torch
+from tensordict import TensorDictBase
+from torch import Tensor
+
+from sam2act_ms.geometry import SceneBounds, fuse_cameras, se3_augment
+from sam2act_ms.models.config import SAM2ActConfig
+from sam2act_ms.models.language import InstructionEmbeddings
+from sam2act_ms.models.policy import make_proprio
+
+
+@dataclass
+class AugmentConfig:
+    """RVT-2's SE(3) augmentation of cloud and target, drawn per sample (also inside a stage-2 window)."""
+
+    enabled: bool = True
+    trans_range: float = 0.125  # x (scene bounds size) per axis: +-12.5 cm for the 1 m cube
+    yaw_range_deg: float = 45.0
+
+
+def model_batch(sample: TensorDictBase, instructions: Sequence[str], embeddings: InstructionEmbeddings,
+                cfg: SAM2ActConfig, augment: AugmentConfig, generator: torch.Generator | None,
+                device: torch.device) -> dict[str, Tensor]:
+    """Replay transitions (N,) -> the batch ``SAM2ActPolicy.compute_loss`` takes (every tensor (N, ...)).
+
+    Fuses the cameras of the model config into a world-frame cloud, applies the augmentation (when enabled, with
+    ``generator``), builds the proprio from the finger joints and the keyframe step, and looks up the instruction
+    features (``instructions[sample["instruction"]]``).
+    """
+    points, rgb, valid = fuse_cameras(sample["obs"].to_dict(), cfg.render.cameras)
+    target_pos, target_quat = sample["target_pos"].float(), sample["target_quat"].float()
+    if augment.enabled:
+        bounds = SceneBounds(lo=cfg.render.scene_lo, hi=cfg.render.scene_hi)
+        points, target_pos, target_quat = se3_augment(points, valid, target_pos, target_quat, bounds,
+                                                      augment.trans_range, augment.yaw_range_deg, generator)
+    qpos = torch.as_tensor(sample["obs", "agent", "qpos"])
+    proprio = make_proprio(qpos[:, 7:9], torch.as_tensor(sample["keyframe"]), cfg.proprio)
+    lang_tokens, lang_mask = embeddings([instructions[i] for i in sample["instruction"].tolist()])
+    batch = {"points": points, "rgb": rgb, "valid": valid, "proprio": proprio,
+             "lang_tokens": lang_tokens, "lang_mask": lang_mask,
+             "target_pos": target_pos, "target_quat": target_quat,
+             "gripper_open": torch.as_tensor(sample["gripper_open"]).long(),
+             "ignore_collision": torch.as_tensor(sample["ignore_collision"]).long()}
+    return {k: v.to(device, non_blocking=True) for k, v in batch.items()}
+
+
+def window_batch(sample: TensorDictBase, num_windows: int, instructions: Sequence[str],
+                 embeddings: InstructionEmbeddings, cfg: SAM2ActConfig, augment: AugmentConfig,
+                 generator: torch.Generator | None, device: torch.device) -> dict[str, Tensor]:
+    """A flat window sample (W * T,) -> the ``SAM2ActPlus.forward_window`` batch (every tensor (W, T, ...))."""
+    flat = model_batch(sample, instructions, embeddings, cfg, augment, generator, device)
+    return {k: v.unflatten(0, (num_windows, -1)) for k, v in flat.items()}
+
+
+__all__ = ["AugmentConfig", "model_batch", "window_batch"]

@@ -1,0 +1,126 @@
+"""Stage 1: train SAM2Act (coarse and fine branches, all heads) on single keyframe transitions.
+
+    python -m trainer.stage1 --config configs/train/stage1_cpu.yaml [key=value ...]
+    torchrun --nproc_per_node=8 -m trainer.stage1 --config configs/train/stage1.yaml
+
+Resumes from <run.dir>/checkpoints/last.pt when it exists (same config; run.steps may grow). Ctrl-C finishes the
+step, checkpoints and stops. Writes <run.dir>/{config.yaml, metrics.jsonl, summary.json, tensorboard/}.
+"""
+from __future__ import annotations
+
+import logging
+import sys
+from dataclasses import dataclass, field
+
+import torch
+from torch import nn
+
+from sam2act_ms.geometry import project_to_views
+from sam2act_ms.models.config import load_model_config
+from sam2act_ms.models.policy import SAM2ActPolicy, build_policy
+from trainer.batch import AugmentConfig, model_batch
+from trainer.common import (
+    DataConfig, Loop, OptimConfig, RunConfig, RunLogger, build_optimizer, check_positive, cli, clip_and_step,
+    close_distributed, config_yaml, heatmap_picture, init_distributed, open_replay, per_rank_batch, rank_generators,
+    resume_rng, resume_state, run_loop, saver, truncate_metrics, wrap_ddp, write_summary,
+)
+
+log = logging.getLogger("trainer.stage1")
+
+
+@dataclass
+class Stage1Config:
+    model: str = "configs/model/sam2act_cpu.yaml"
+    model_overrides: list[str] = field(default_factory=list)
+    batch_size: int = 8  # global: split evenly across the processes
+    data: DataConfig = field(default_factory=DataConfig)
+    optim: OptimConfig = field(default_factory=OptimConfig)
+    augment: AugmentConfig = field(default_factory=AugmentConfig)
+    run: RunConfig = field(default_factory=RunConfig)
+
+
+class PolicyLoss(nn.Module):
+    """``policy.compute_loss`` as a module's forward, so DistributedDataParallel can wrap it."""
+
+    def __init__(self, policy: SAM2ActPolicy):
+        super().__init__()
+        self.policy = policy
+
+    def forward(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, float]]:
+        return self.policy.compute_loss(batch)
+
+
+def heatmap_image(policy: SAM2ActPolicy, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+    """The first sample's coarse views with the predicted heatmap (red) and the target pixel (green)."""
+    one = {k: v[:1] for k, v in batch.items()}
+    was_training = policy.training
+    policy.eval()
+    with torch.no_grad():
+        images, _ = policy.render_coarse(one)
+        logits = policy(one, use_targets=True)["coarse_logits"]
+        uv = project_to_views(policy.target_cube(one)[:, None], policy.cfg.render.img_size)[0, 0]
+    policy.train(was_training)
+    return heatmap_picture(images[0], logits[0], uv)
+
+
+def train(cfg: Stage1Config) -> dict:
+    """Run (or resume) stage 1 -> the run summary (also written to ``<run.dir>/summary.json``)."""
+    check_positive(batch_size=cfg.batch_size, steps=cfg.run.steps, log_every=cfg.run.log_every,
+                   checkpoint_every=cfg.run.checkpoint_every)
+    ctx = init_distributed(cfg.run.device)
+    try:
+        model_cfg = load_model_config(cfg.model, cfg.model_overrides)
+        local_batch = per_rank_batch(cfg.batch_size, ctx.world_size)
+        replay = open_replay(cfg.data, list(model_cfg.render.cameras), ctx)
+
+        torch.manual_seed(cfg.run.seed)  # the same initial weights on every rank
+        policy = build_policy(model_cfg).to(ctx.device).train()
+        params = [p for p in policy.parameters() if p.requires_grad]
+        optimizer, scheduler = build_optimizer(iter(params), cfg.optim, cfg.batch_size, cfg.run.steps)
+        generators = rank_generators(cfg.run.seed, ctx.rank)
+        torch.manual_seed(cfg.run.seed + ctx.rank)  # this rank's dropout and fine-view noise
+        start = 0
+        state = resume_state(cfg.run.dir, cfg, "stage1", cfg.run.steps)
+        if state is not None:
+            policy.load_state_dict(state["model"])
+            optimizer.load_state_dict(state["optimizer"])
+            scheduler.load_state_dict(state["scheduler"])
+            resume_rng(state, ctx, generators, cfg.run.seed)
+            start = state["step"]
+            log.info("resuming %s at step %d", cfg.run.dir, start)
+        buffer = replay.transition_buffer(local_batch, generators["sampler"])
+        model = wrap_ddp(PolicyLoss(policy), ctx)
+        last_batch: dict[str, torch.Tensor] = {}
+
+        def train_step(step: int) -> dict[str, float]:
+            batch = model_batch(buffer.sample(), replay.instructions, policy.instructions, model_cfg,
+                                cfg.augment, generators["augment"], ctx.device)
+            loss, metrics = model(batch)
+            metrics["grad_norm"] = clip_and_step(loss, optimizer, scheduler, params, cfg.optim.grad_clip)
+            metrics["lr"] = scheduler.get_last_lr()[0]
+            last_batch.update(batch)
+            return metrics
+
+        logger = RunLogger(cfg.run.dir, ctx.is_main)
+        if ctx.is_main:
+            truncate_metrics(cfg.run.dir, start)
+            (logger.run_dir / "config.yaml").write_text(config_yaml(cfg))
+        loop = Loop("stage1", cfg.run, train_step,
+                    saver("stage1", cfg, model_cfg, policy, optimizer, scheduler, generators, ctx),
+                    lambda step: logger.image(step, "train/coarse_heatmap", heatmap_image(policy, last_batch)))
+        summary = run_loop(loop, ctx, logger, start)
+        summary.update(batch_size=cfg.batch_size, transitions=len(replay), tasks=replay.env_ids)
+        if ctx.is_main:
+            write_summary(cfg.run.dir, summary)
+        logger.close()
+        return summary
+    finally:
+        close_distributed()
+
+
+def main(argv: list[str] | None = None) -> int:
+    return cli("trainer.stage1", __doc__, Stage1Config, train, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

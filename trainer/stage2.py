@@ -1,0 +1,163 @@
+"""Stage 2: SAM2Act+ memory fine-tune of the coarse branch on windows of consecutive keyframes.
+
+    python -m trainer.stage2 --config configs/train/stage2_cpu.yaml [key=value ...]
+    torchrun --nproc_per_node=8 -m trainer.stage2 --config configs/train/stage2.yaml
+
+Starts from a stage-1 checkpoint (``init``), freezes the SAM2 encoder (LoRA included), the coarse MVT and the whole
+fine branch, and trains the memory encoder, memory attention and the coarse upsampler: each window is unrolled in
+order from an empty bank with gradients through the memories; the loss is the coarse-heatmap CE. Steps count from 0
+in its own run.dir (never from the stage-1 step). Resumes like stage 1.
+"""
+from __future__ import annotations
+
+import logging
+import sys
+from dataclasses import dataclass, field
+
+import torch
+
+from sam2act_ms.geometry import project_to_views
+from sam2act_ms.models.sam2act_plus import SAM2ActPlus, build_sam2act_plus, load_plus_config
+from sam2act_ms.utils.config import to_dict
+from trainer.batch import AugmentConfig, window_batch
+from trainer.common import (
+    DataConfig, Loop, OptimConfig, RunConfig, RunLogger, build_optimizer, check_positive, cli, clip_and_step,
+    close_distributed, config_yaml, heatmap_picture, init_distributed, load_checkpoint, open_replay,
+    per_rank_batch, rank_generators, resume_rng, resume_state, run_loop, saver, truncate_metrics, wrap_ddp,
+    write_summary,
+)
+
+log = logging.getLogger("trainer.stage2")
+
+
+def _stage2_optim() -> OptimConfig:
+    return OptimConfig(lr_per_sample=1.25e-6)  # SAM2Act+: 1.25e-6 x the samples (windows x window) per step
+
+
+@dataclass
+class Stage2Config:
+    model: str = "configs/model/sam2act_plus_cpu.yaml"  # its SAM2Act part must equal the stage-1 network's
+    model_overrides: list[str] = field(default_factory=list)
+    init: str = "runs/stage1/checkpoints/last.pt"  # the stage-1 checkpoint to start from
+    windows: int = 1  # global windows per step, split across the processes (the paper: one per GPU)
+    window: int | None = None  # keyframes per window; None: memory.window_per_task (the smallest over data.tasks)
+    data: DataConfig = field(default_factory=DataConfig)
+    optim: OptimConfig = field(default_factory=_stage2_optim)
+    augment: AugmentConfig = field(default_factory=AugmentConfig)
+    run: RunConfig = field(default_factory=lambda: RunConfig(dir="runs/stage2"))
+
+
+def build_from_stage1(cfg: Stage2Config) -> SAM2ActPlus:
+    """SAM2Act+ with the stage-1 weights in its SAM2Act part (and a fresh memory), frozen for stage 2."""
+    plus_cfg = load_plus_config(cfg.model, cfg.model_overrides)
+    state = load_checkpoint(cfg.init)
+    if state["stage"] != "stage1":
+        raise ValueError(f"init={cfg.init!r} is a {state['stage']} checkpoint; stage 2 starts from a stage-1 one")
+    ours = {k: v for k, v in to_dict(plus_cfg).items() if k != "memory"}
+    diffs = sorted(k for k in set(ours) | set(state["model_config"])
+                   if _plain(ours.get(k)) != _plain(state["model_config"].get(k)))
+    if diffs:
+        raise ValueError(f"model={cfg.model!r} differs from the network in init={cfg.init!r} in sections {diffs}; "
+                         "make the SAM2Act+ YAML's base the stage-1 model YAML")
+    plus = build_sam2act_plus(plus_cfg)
+    plus.policy.load_state_dict(state["model"])
+    plus.freeze_for_stage2()
+    return plus
+
+
+def _plain(value):
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return list(map(_plain, value)) if isinstance(value, (list, tuple)) else value
+
+
+def window_length(cfg: Stage2Config, plus: SAM2ActPlus) -> int:
+    if cfg.window is not None:
+        check_positive(window=cfg.window)
+        return cfg.window
+    lengths = {task: plus.memory.cfg.window_for(task) for task in cfg.data.tasks}
+    if len(set(lengths.values())) > 1:
+        log.info("tasks have different windows %s: every window has the smallest, %d", lengths,
+                 min(lengths.values()))
+    return min(lengths.values())
+
+
+def memory_heatmap_image(plus: SAM2ActPlus, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+    """The first window's last step: coarse views with the memory-conditioned heatmap and the target pixel."""
+    one = {k: v[:1] for k, v in batch.items()}
+    was_training = plus.training
+    plus.eval()
+    with torch.no_grad():
+        plus.bank.clear()
+        for t in range(one["points"].shape[1]):
+            step = {k: v[:, t] for k, v in one.items()}
+            out = plus.forward_coarse(step)
+        plus.bank.clear()
+        images, _ = plus.policy.render_coarse(step)
+        uv = project_to_views(plus.policy.target_cube(step)[:, None], plus.policy.cfg.render.img_size)[0, 0]
+    plus.train(was_training)
+    return heatmap_picture(images[0], out.heatmap_logits[0], uv)
+
+
+def train(cfg: Stage2Config) -> dict:
+    """Run (or resume) stage 2 -> the run summary (also written to ``<run.dir>/summary.json``)."""
+    check_positive(windows=cfg.windows, steps=cfg.run.steps, log_every=cfg.run.log_every,
+                   checkpoint_every=cfg.run.checkpoint_every)
+    ctx = init_distributed(cfg.run.device)
+    try:
+        plus = build_from_stage1(cfg).to(ctx.device).train()
+        plus_cfg = plus.policy.cfg
+        window = window_length(cfg, plus)
+        local_windows = per_rank_batch(cfg.windows, ctx.world_size, "windows")
+        replay = open_replay(cfg.data, list(plus_cfg.render.cameras), ctx)
+
+        params = list(plus.stage2_parameters())
+        optimizer, scheduler = build_optimizer(iter(params), cfg.optim, cfg.windows * window, cfg.run.steps)
+        generators = rank_generators(cfg.run.seed, ctx.rank)
+        torch.manual_seed(cfg.run.seed + ctx.rank)
+        start = 0
+        state = resume_state(cfg.run.dir, cfg, "stage2", cfg.run.steps)
+        if state is not None:
+            plus.load_state_dict(state["model"])
+            optimizer.load_state_dict(state["optimizer"])
+            scheduler.load_state_dict(state["scheduler"])
+            resume_rng(state, ctx, generators, cfg.run.seed)
+            start = state["step"]
+            log.info("resuming %s at step %d", cfg.run.dir, start)
+        buffer = replay.window_buffer(window, local_windows, generators["sampler"])
+        model = wrap_ddp(plus, ctx)  # SAM2ActPlus.forward is forward_window
+        last_batch: dict[str, torch.Tensor] = {}
+
+        def train_step(step: int) -> dict[str, float]:
+            batch = window_batch(buffer.sample(), local_windows, replay.instructions, plus.policy.instructions,
+                                 plus_cfg, cfg.augment, generators["augment"], ctx.device)
+            loss, metrics = model(batch)
+            metrics["grad_norm"] = clip_and_step(loss, optimizer, scheduler, params, cfg.optim.grad_clip)
+            metrics["lr"] = scheduler.get_last_lr()[0]
+            last_batch.update(batch)
+            return metrics
+
+        logger = RunLogger(cfg.run.dir, ctx.is_main)
+        if ctx.is_main:
+            truncate_metrics(cfg.run.dir, start)
+            (logger.run_dir / "config.yaml").write_text(config_yaml(cfg))
+        loop = Loop("stage2", cfg.run, train_step,
+                    saver("stage2", cfg, plus_cfg, plus, optimizer, scheduler, generators, ctx),
+                    lambda step: logger.image(step, "train/memory_heatmap", memory_heatmap_image(plus, last_batch)))
+        summary = run_loop(loop, ctx, logger, start)
+        summary.update(windows=cfg.windows, window=window, init=cfg.init, chains=len(replay.chain_lengths()),
+                       tasks=replay.env_ids)
+        if ctx.is_main:
+            write_summary(cfg.run.dir, summary)
+        logger.close()
+        return summary
+    finally:
+        close_distributed()
+
+
+def main(argv: list[str] | None = None) -> int:
+    return cli("trainer.stage2", __doc__, Stage2Config, train, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
