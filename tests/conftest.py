@@ -11,3 +11,17 @@ def _seed_global_rngs():
     random.seed(0)
     np.random.seed(0)
     torch.manual_seed(0)
+
+
+@pytest.fixture(scope="session")
+def memorybench_demos(tmp_path_factory):
+    """Real demos, small: 2 ReopenDrawer-v1 episodes and 1 PutBlockBack-v1 episode, 64^2 cameras, dense obs every
+    20 states. -> the demos root (``<root>/<task>/episodes``)."""
+    from tasks.generate import EpisodeGenerator, GenerateConfig, generate
+
+    root = tmp_path_factory.mktemp("memorybench_demos")
+    for task, episodes in (("ReopenDrawer-v1", 2), ("PutBlockBack-v1", 1)):
+        config = GenerateConfig(task=task, episodes=episodes, out=str(root), obs_every=20, image_size=64)
+        summary = generate(config, EpisodeGenerator(config))
+        assert summary["episodes_succeeded"] == episodes, summary
+    return root

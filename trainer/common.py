@@ -283,11 +283,11 @@ class RunLogger:
 
 
 def truncate_metrics(run_dir: str | Path, step: int) -> None:
-    """On resume from ``step``: drop metric lines written after the checkpoint (they will be logged again)."""
+    """On resume from ``step``: drop the metric lines of later steps (written before a crash; they are redone)."""
     path = Path(run_dir) / "metrics.jsonl"
     if not path.exists():
         return
-    kept = [line for line in path.read_text().splitlines() if line and json.loads(line)["step"] < step]
+    kept = [line for line in path.read_text().splitlines() if line and json.loads(line)["step"] <= step]
     with atomic_path(path) as tmp:
         tmp.write_text("".join(line + "\n" for line in kept))
 

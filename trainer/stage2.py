@@ -105,6 +105,7 @@ def train(cfg: Stage2Config) -> dict:
                    checkpoint_every=cfg.run.checkpoint_every)
     ctx = init_distributed(cfg.run.device)
     try:
+        torch.manual_seed(cfg.run.seed)  # the same fresh memory weights on every rank
         plus = build_from_stage1(cfg).to(ctx.device).train()
         plus_cfg = plus.policy.cfg
         window = window_length(cfg, plus)

@@ -1,0 +1,224 @@
+"""Stage-1 / stage-2 trainers on real MemoryBench demos with the CPU-scale network: learning, exact resume,
+graceful stop, two-process DDP, stage-2 freezing, and clear errors."""
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import signal
+import socket
+from pathlib import Path
+
+import pytest
+import torch
+import torch.multiprocessing as mp
+
+import trainer.batch
+from sam2act_ms.data.replay import KeyframeReplay
+import trainer.stage1 as stage1
+import trainer.stage2 as stage2
+from trainer.common import DataConfig, OptimConfig, RunConfig, load_checkpoint, load_train_config
+
+REPO = Path(__file__).resolve().parents[1]
+TASKS = ["ReopenDrawer-v1", "PutBlockBack-v1"]
+
+
+def stage1_config(demos: Path, run_dir: Path, steps: int, **run) -> stage1.Stage1Config:
+    return stage1.Stage1Config(
+        model=str(REPO / "configs/model/sam2act_cpu.yaml"), batch_size=4,
+        data=DataConfig(demos=str(demos), tasks=TASKS, replay=str(demos.parent / "replay_trainer"), starts_every=20),
+        optim=OptimConfig(lr_per_sample=2.5e-4, warmup_steps=2),
+        run=RunConfig(**{"dir": str(run_dir), "steps": steps, "log_every": 1, "image_every": 2,
+                         "checkpoint_every": 2, "device": "cpu", **run}))
+
+
+def stage2_config(demos: Path, init: Path, run_dir: Path, steps: int) -> stage2.Stage2Config:
+    base = stage1_config(demos, run_dir, steps)
+    return stage2.Stage2Config(model=str(REPO / "configs/model/sam2act_plus_cpu.yaml"), init=str(init), windows=1,
+                               window=4, data=base.data, optim=OptimConfig(lr_per_sample=2.5e-4, warmup_steps=1),
+                               run=base.run)
+
+
+def metrics(run_dir: Path) -> list[dict]:
+    return [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+
+
+def weights(run_dir: Path) -> dict[str, torch.Tensor]:
+    return load_checkpoint(run_dir / "checkpoints/last.pt")["model"]
+
+
+def assert_same_weights(a: dict[str, torch.Tensor], b: dict[str, torch.Tensor]) -> None:
+    assert a.keys() == b.keys()
+    for k in a:
+        assert torch.equal(a[k], b[k]), k
+
+
+@pytest.fixture(scope="module")
+def straight_run(memorybench_demos, tmp_path_factory):
+    """4 uninterrupted stage-1 steps."""
+    run_dir = tmp_path_factory.mktemp("stage1") / "straight"
+    summary = stage1.train(stage1_config(memorybench_demos, run_dir, 4))
+    return run_dir, summary
+
+
+def test_stage1_writes_checkpoints_metrics_images_and_summary(straight_run):
+    run_dir, summary = straight_run
+    assert summary["steps"] == 4 and not summary["interrupted"] and summary["transitions"] > 20
+    assert json.loads((run_dir / "summary.json").read_text())["steps"] == 4
+    assert sorted(p.name for p in (run_dir / "checkpoints").iterdir()) == ["last.pt", "step_0000002.pt",
+                                                                           "step_0000004.pt"]
+    assert [m["step"] for m in metrics(run_dir)] == [1, 2, 3, 4]
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    events = EventAccumulator(str(run_dir / "tensorboard")).Reload()
+    assert "train/coarse_heatmap" in events.Tags()["images"]
+    assert {"train/loss", "train/coarse_heatmap", "train/rot_x", "train/lr"} <= set(events.Tags()["scalars"])
+
+
+def test_run_resumed_after_a_crash_equals_an_uninterrupted_one(straight_run, memorybench_demos, tmp_path,
+                                                              monkeypatch):
+    straight, _ = straight_run
+    calls = []
+    real_batch = trainer.batch.model_batch
+
+    def crash_in_step_three(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 3:
+            raise RuntimeError("simulated crash")
+        return real_batch(*args, **kwargs)
+
+    monkeypatch.setattr(stage1, "model_batch", crash_in_step_three)
+    resumed = tmp_path / "resumed"
+    with pytest.raises(RuntimeError, match="simulated crash"):
+        stage1.train(stage1_config(memorybench_demos, resumed, 4))
+    assert load_checkpoint(resumed / "checkpoints/last.pt")["step"] == 2
+    monkeypatch.setattr(stage1, "model_batch", real_batch)
+    summary = stage1.train(stage1_config(memorybench_demos, resumed, 4))  # picks up last.pt at step 2
+    assert summary["resumed_from"] == 2
+    assert_same_weights(weights(resumed), weights(straight))
+    assert metrics(resumed) == metrics(straight)  # the lines of the crashed step 3 were dropped and redone
+
+
+def test_stop_request_checkpoints_and_the_rerun_finishes_identically(straight_run, memorybench_demos, tmp_path,
+                                                                     monkeypatch):
+    straight, _ = straight_run
+    calls = []
+    real_batch = trainer.batch.model_batch
+
+    def batch_then_ctrl_c(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            signal.raise_signal(signal.SIGINT)  # Ctrl-C in the middle of the second step
+        return real_batch(*args, **kwargs)
+
+    monkeypatch.setattr(stage1, "model_batch", batch_then_ctrl_c)
+    run_dir = tmp_path / "stopped"
+    summary = stage1.train(stage1_config(memorybench_demos, run_dir, 4))
+    assert summary["interrupted"] and summary["steps"] == 2
+    assert load_checkpoint(run_dir / "checkpoints/last.pt")["step"] == 2
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handler restored
+    monkeypatch.setattr(stage1, "model_batch", real_batch)
+    stage1.train(stage1_config(memorybench_demos, run_dir, 4))
+    assert_same_weights(weights(run_dir), weights(straight))
+
+
+def test_stage1_learns_the_demos(memorybench_demos, tmp_path):
+    cfg = stage1_config(memorybench_demos, tmp_path / "learn", 30, image_every=0)
+    cfg = dataclasses.replace(cfg, augment=trainer.batch.AugmentConfig(enabled=False),
+                              run=dataclasses.replace(cfg.run, log_every=5, checkpoint_every=30))
+    stage1.train(cfg)
+    losses = [m["train/loss"] for m in metrics(tmp_path / "learn")]
+    assert losses[-1] < 0.75 * losses[0], losses
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _ddp_worker(rank: int, world: int, port: int, cfg: stage1.Stage1Config, out: str) -> None:
+    os.environ.update(RANK=str(rank), LOCAL_RANK=str(rank), WORLD_SIZE=str(world), MASTER_ADDR="127.0.0.1",
+                      MASTER_PORT=str(port), OMP_NUM_THREADS="1")
+    torch.set_num_threads(1)
+    drawn, models = [], []
+    real_buffer, real_wrap = KeyframeReplay.transition_buffer, stage1.wrap_ddp
+
+    def recording_buffer(self, batch_size, generator):
+        buffer = real_buffer(self, batch_size, generator)
+        sample = buffer.sample
+
+        def record():
+            s = sample()
+            drawn.append(s["index"].tolist())
+            return s
+
+        buffer.sample = record
+        return buffer
+
+    KeyframeReplay.transition_buffer = recording_buffer
+    stage1.wrap_ddp = lambda module, ctx: models.append(real_wrap(module, ctx)) or models[-1]
+    stage1.train(cfg)
+    torch.save({"drawn": drawn, "model": models[0].module.policy.state_dict(),
+                "ddp": type(models[0]).__name__}, f"{out}/rank{rank}.pt")
+
+
+def test_two_process_ddp_keeps_ranks_in_sync_on_different_samples(memorybench_demos, tmp_path):
+    cfg = stage1_config(memorybench_demos, tmp_path / "ddp", 2, image_every=0)
+    mp.spawn(_ddp_worker, args=(2, _free_port(), cfg, str(tmp_path)), nprocs=2, join=True)
+    ranks = [torch.load(tmp_path / f"rank{r}.pt", weights_only=False) for r in range(2)]
+    assert ranks[0]["ddp"] == "DistributedDataParallel"
+    assert all(len(step) == 2 for r in ranks for step in r["drawn"])  # global batch 4 = 2 per rank
+    assert ranks[0]["drawn"] != ranks[1]["drawn"]  # each rank draws its own samples...
+    assert_same_weights(ranks[0]["model"], ranks[1]["model"])  # ...and the all-reduced updates stay identical
+    assert_same_weights(ranks[0]["model"], weights(tmp_path / "ddp"))  # rank 0 wrote the checkpoint
+    assert json.loads((tmp_path / "ddp/summary.json").read_text())["world_size"] == 2
+
+
+def test_stage2_trains_only_the_memory_and_coarse_upsampler_and_resumes(straight_run, memorybench_demos, tmp_path,
+                                                                       monkeypatch):
+    straight, _ = straight_run
+    init = straight / "checkpoints/last.pt"
+    summary = stage2.train(stage2_config(memorybench_demos, init, tmp_path / "s2", 3))
+    assert summary["window"] == 4 and summary["steps"] == 3
+    before, after = weights(straight), weights(tmp_path / "s2")
+    changed = {k for k in before if not torch.equal(before[k], after[f"policy.{k}"])}
+    assert changed and all(k.startswith("coarse.upsampler.") for k in changed), sorted(changed)[:5]
+    assert any(k.startswith("memory.") for k in after)
+
+    real_batch = trainer.batch.window_batch
+    calls = []
+
+    def batch_then_ctrl_c(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            signal.raise_signal(signal.SIGINT)
+        return real_batch(*args, **kwargs)
+
+    monkeypatch.setattr(stage2, "window_batch", batch_then_ctrl_c)
+    assert stage2.train(stage2_config(memorybench_demos, init, tmp_path / "s2_resumed", 3))["steps"] == 2
+    monkeypatch.setattr(stage2, "window_batch", real_batch)
+    stage2.train(stage2_config(memorybench_demos, init, tmp_path / "s2_resumed", 3))
+    assert_same_weights(weights(tmp_path / "s2_resumed"), after)
+    assert metrics(tmp_path / "s2_resumed") == metrics(tmp_path / "s2")
+
+
+def test_bad_settings_raise_clear_errors(straight_run, memorybench_demos, tmp_path):
+    straight, _ = straight_run
+    with pytest.raises(ValueError, match="batch_size=5 must be divisible"):
+        from trainer.common import per_rank_batch
+        per_rank_batch(5, 2)
+    changed = stage1_config(memorybench_demos, straight, 4)
+    changed = dataclasses.replace(changed, optim=dataclasses.replace(changed.optim, weight_decay=0.5))
+    with pytest.raises(ValueError, match="optim.weight_decay: 0.0001 -> 0.5"):
+        stage1.train(changed)
+    with pytest.raises(FileNotFoundError, match="checkpoint not found"):
+        stage2.train(stage2_config(memorybench_demos, tmp_path / "missing.pt", tmp_path / "s2", 1))
+    mismatched = stage2_config(memorybench_demos, straight / "checkpoints/last.pt", tmp_path / "s2", 1)
+    mismatched = dataclasses.replace(mismatched, model_overrides=["mvt.depth_joint=1"])
+    with pytest.raises(ValueError, match="in sections \\['mvt'\\]"):
+        stage2.train(mismatched)
+    yaml_path = tmp_path / "bad.yaml"
+    yaml_path.write_text("batch_size: 8\nrun:\n  stepz: 3\n")
+    with pytest.raises(ValueError, match="unknown config key\\(s\\) \\['stepz'\\]"):
+        load_train_config(stage1.Stage1Config, str(yaml_path), [])
