@@ -186,10 +186,13 @@ def checkpoint_path(run_dir: str | Path, step: int | None = None) -> Path:
 
 def save_checkpoint(run_dir: str | Path, step: int, stage: str, config: Any, model_config: Any,
                     model: nn.Module, optimizer: torch.optim.Optimizer,
-                    scheduler: torch.optim.lr_scheduler.LambdaLR, rng_states: list[dict], keep: bool) -> Path:
-    """Atomically write ``last.pt`` (and ``step_<n>.pt`` when ``keep``): everything a resume needs, per rank RNG."""
+                    scheduler: torch.optim.lr_scheduler.LambdaLR, rng_states: list[dict], keep: bool,
+                    data_info: dict) -> Path:
+    """Atomically write ``last.pt`` (and ``step_<n>.pt`` when ``keep``): everything a resume needs, per rank RNG,
+    and ``data_info`` (what the evaluator must reproduce: cameras, image size, tasks, instructions)."""
     state = {
         "stage": stage, "step": step, "config": to_dict(config), "model_config": to_dict(model_config),
+        "data": data_info,
         "model": model.state_dict(), "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
         "rng": rng_states, "saved_at": time.time(),
     }
@@ -473,12 +476,21 @@ def resume_rng(state: dict, ctx: Dist, generators: dict[str, torch.Generator], s
 
 
 def saver(stage: str, config: Any, model_config: Any, model: nn.Module, optimizer: torch.optim.Optimizer,
-          scheduler: torch.optim.lr_scheduler.LambdaLR, generators: dict[str, torch.Generator],
+          scheduler: torch.optim.lr_scheduler.LambdaLR, generators: dict[str, torch.Generator], replay,
           ctx: Dist) -> Callable[[int, bool], None]:
     """The ``Loop.save`` of a stage: gathers every rank's RNG, rank 0 writes."""
+    data_info = replay_info(replay)
+
     def save(step: int, keep: bool) -> None:
         rng = all_ranks(capture_rng(generators), ctx)
         if ctx.is_main:
             save_checkpoint(config.run.dir, step, stage, config, model_config, model, optimizer, scheduler, rng,
-                            keep)
+                            keep, data_info)
     return save
+
+
+def replay_info(replay) -> dict:
+    """What a policy trained on ``replay`` expects of its observations."""
+    rgb = replay.transitions["obs", "sensor_data", replay.cameras[0], "rgb"]
+    return {"cameras": replay.cameras, "image_size": int(rgb.shape[1]), "tasks": replay.env_ids,
+            "instructions": replay.instructions}

@@ -106,7 +106,7 @@ def train(cfg: Stage1Config) -> dict:
             truncate_metrics(cfg.run.dir, start)
             (logger.run_dir / "config.yaml").write_text(config_yaml(cfg))
         loop = Loop("stage1", cfg.run, train_step,
-                    saver("stage1", cfg, model_cfg, policy, optimizer, scheduler, generators, ctx),
+                    saver("stage1", cfg, model_cfg, policy, optimizer, scheduler, generators, replay, ctx),
                     lambda step: logger.image(step, "train/coarse_heatmap", heatmap_image(policy, last_batch)))
         summary = run_loop(loop, ctx, logger, start)
         summary.update(batch_size=cfg.batch_size, transitions=len(replay), tasks=replay.env_ids)

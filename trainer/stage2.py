@@ -143,7 +143,7 @@ def train(cfg: Stage2Config) -> dict:
             truncate_metrics(cfg.run.dir, start)
             (logger.run_dir / "config.yaml").write_text(config_yaml(cfg))
         loop = Loop("stage2", cfg.run, train_step,
-                    saver("stage2", cfg, plus_cfg, plus, optimizer, scheduler, generators, ctx),
+                    saver("stage2", cfg, plus_cfg, plus, optimizer, scheduler, generators, replay, ctx),
                     lambda step: logger.image(step, "train/memory_heatmap", memory_heatmap_image(plus, last_batch)))
         summary = run_loop(loop, ctx, logger, start)
         summary.update(windows=cfg.windows, window=window, init=cfg.init, chains=len(replay.chain_lengths()),

@@ -1,0 +1,180 @@
+"""Closed-loop evaluation of a trained SAM2Act / SAM2Act+ checkpoint on its tasks.
+
+    python -m eval --checkpoint runs/stage2/checkpoints/last.pt [--tasks ReopenDrawer-v1 ...] [--episodes 25]
+                   [--seed-start 1000000] [--max-keyframes 25] [--perturbation light_color] [--out runs/eval]
+
+Episodes use the test seeds (from 1,000,000; demos are generated from 0). Each finished episode is committed as
+<out>/<setting>/<task>/seed_<seed>.json, so a rerun skips it (when it came from the same checkpoint). Writes
+<out>/<setting>/results.json and results.md (success per task and per variation) and a PNG strip of the front
+camera at every keyframe step of the first episodes of each task.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from eval.rollout import EpisodeResult, Rollout, load_trained_policy, result_row
+from sam2act_ms.utils.io import write_bytes_atomic, write_json_atomic
+from tasks.generate import TEST_SEED_START
+from tasks.perturbations.factors import NONE, SETTINGS
+
+log = logging.getLogger("eval")
+GALLERY_EPISODES = 2
+
+
+def setting_name(perturbation: list[str] | None) -> str:
+    return "+".join(perturbation) if perturbation else NONE
+
+
+def episode_record_path(out: Path, task: str, seed: int) -> Path:
+    return out / task / f"seed_{seed:07d}.json"
+
+
+def load_done(path: Path, checkpoint_id: dict) -> EpisodeResult | None:
+    """A committed episode of the same checkpoint, else None (then it is run again)."""
+    if not path.exists():
+        return None
+    try:
+        record = json.loads(path.read_text())
+        if record["checkpoint"] == checkpoint_id:
+            return EpisodeResult(**record["result"])
+    except (ValueError, KeyError, TypeError):
+        log.warning("%s is unreadable: running the episode again", path)
+    return None
+
+
+def strip_picture(frames: list[np.ndarray], label: str) -> np.ndarray:
+    """Front-camera images of one episode side by side, each numbered with its keyframe step."""
+    panels = []
+    for i, frame in enumerate(frames):
+        image = np.ascontiguousarray(frame[..., :3]).copy()
+        cv2.putText(image, str(i), (3, 12), cv2.FONT_HERSHEY_SIMPLEX, 0.35, (255, 255, 255), 1, cv2.LINE_AA)
+        panels.append(image)
+    strip = np.concatenate(panels, axis=1)
+    header = np.zeros((16, strip.shape[1], 3), np.uint8)
+    cv2.putText(header, label, (3, 12), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1, cv2.LINE_AA)
+    return np.concatenate([header, strip], axis=0)
+
+
+def write_png(path: Path, rgb: np.ndarray) -> None:
+    ok, buf = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+    if not ok:
+        raise RuntimeError(f"could not encode {path}")
+    write_bytes_atomic(path, buf.tobytes())
+
+
+def summarize(results: list[EpisodeResult]) -> dict:
+    by_variation: dict[int, list[bool]] = {}
+    for r in results:
+        by_variation.setdefault(r.variation, []).append(r.success)
+    n = len(results)
+    return {
+        "episodes": n, "successes": sum(r.success for r in results),
+        "success_rate": round(sum(r.success for r in results) / n, 4) if n else None,
+        "keyframes_mean": round(float(np.mean([r.keyframes for r in results])), 2) if n else None,
+        "planning_failures": sum(r.planning_failures for r in results),
+        "per_variation": {str(v): round(sum(s) / len(s), 4) for v, s in sorted(by_variation.items())},
+    }
+
+
+def markdown_table(setting: str, summaries: dict[str, dict]) -> str:
+    lines = [f"Setting `{setting}`", "", "| task | episodes | success rate | per variation | mean keyframes | "
+             "planning failures |", "|---|---|---|---|---|---|"]
+    for task, s in summaries.items():
+        per = ", ".join(f"{v}: {rate:.2f}" for v, rate in s["per_variation"].items())
+        lines.append(f"| {task} | {s['episodes']} | {s['success_rate']:.2f} | {per} | {s['keyframes_mean']} | "
+                     f"{s['planning_failures']} |")
+    rates = [s["success_rate"] for s in summaries.values() if s["success_rate"] is not None]
+    if rates:
+        lines.append(f"| **mean** | | **{np.mean(rates):.2f}** | | | |")
+    return "\n".join(lines) + "\n"
+
+
+def evaluate(checkpoint: str, tasks: list[str] | None, episodes: int, seed_start: int, max_keyframes: int,
+             perturbation: list[str] | None, out: str, device: str = "auto") -> dict:
+    """Run (or resume) the evaluation -> the results dict (also ``<out>/<setting>/results.json``)."""
+    if episodes < 1 or max_keyframes < 1:
+        raise ValueError(f"episodes and max_keyframes must be >= 1, got {episodes} and {max_keyframes}")
+    if perturbation:
+        unknown = [p for p in perturbation if p not in SETTINGS]
+        if unknown:
+            raise ValueError(f"unknown perturbation(s) {unknown}; valid: {list(SETTINGS)}")
+    torch_device = torch.device("cuda" if device == "auto" and torch.cuda.is_available() else
+                                ("cpu" if device == "auto" else device))
+    policy, info = load_trained_policy(checkpoint, torch_device)
+    data = info["data"]
+    tasks = tasks or data.get("tasks")
+    if not tasks:
+        raise ValueError(f"{checkpoint} does not record its tasks; pass --tasks")
+    setting = setting_name(perturbation)
+    out_dir = Path(out) / setting
+    checkpoint_id = {"path": str(Path(checkpoint).resolve()), "stage": info["stage"], "step": info["step"],
+                     "saved_at": info.get("saved_at")}
+    summaries: dict[str, dict] = {}
+    all_rows: dict[str, list[dict]] = {}
+    torch.manual_seed(0)
+    for task in tasks:
+        rollout: Rollout | None = None
+        results: list[EpisodeResult] = []
+        strips = []
+        for seed in tqdm(range(seed_start, seed_start + episodes), desc=f"eval {task}", unit="episode"):
+            path = episode_record_path(out_dir, task, seed)
+            done = load_done(path, checkpoint_id)
+            want_frames = seed - seed_start < GALLERY_EPISODES
+            if done is not None and not (want_frames and not (out_dir / f"gallery_{task}.png").exists()):
+                results.append(done)
+                continue
+            if rollout is None:
+                rollout = Rollout(task, int(data.get("image_size", 128)), perturbation)
+            frames: list[np.ndarray] | None = [] if want_frames else None
+            result = rollout.run(policy, seed, max_keyframes, frames)
+            write_json_atomic(path, {"checkpoint": checkpoint_id, "result": result_row(result)})
+            results.append(result)
+            if frames:
+                strips.append(strip_picture(frames, f"{task} seed {seed} variation {result.variation}: "
+                                                    f"{'success' if result.success else 'failure'}"))
+        if rollout is not None:
+            rollout.close()
+        if strips:
+            width = max(s.shape[1] for s in strips)
+            padded = [np.pad(s, ((0, 0), (0, width - s.shape[1]), (0, 0))) for s in strips]
+            write_png(out_dir / f"gallery_{task}.png", np.concatenate(padded, axis=0))
+        summaries[task] = summarize(results)
+        all_rows[task] = [result_row(r) for r in results]
+    report = {"checkpoint": checkpoint_id, "setting": setting, "seed_start": seed_start,
+              "max_keyframes": max_keyframes, "tasks": summaries, "episodes": all_rows}
+    write_json_atomic(out_dir / "results.json", report)
+    write_bytes_atomic(out_dir / "results.md", markdown_table(setting, summaries).encode())
+    return report
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m eval", description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    parser.add_argument("--checkpoint", required=True, help="a trainer checkpoint (stage 1 or stage 2)")
+    parser.add_argument("--tasks", nargs="*", default=None, help="default: the tasks the checkpoint was trained on")
+    parser.add_argument("--episodes", type=int, default=25)
+    parser.add_argument("--seed-start", type=int, default=TEST_SEED_START)
+    parser.add_argument("--max-keyframes", type=int, default=25)
+    parser.add_argument("--perturbation", nargs="*", default=None, metavar="FACTOR",
+                        help="Colosseum factor(s), e.g. light_color or all; results go to <out>/<setting>/")
+    parser.add_argument("--out", default="runs/eval")
+    parser.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    report = evaluate(args.checkpoint, args.tasks, args.episodes, args.seed_start, args.max_keyframes,
+                      args.perturbation, args.out, args.device)
+    print(markdown_table(report["setting"], report["tasks"]))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

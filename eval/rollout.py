@@ -1,0 +1,120 @@
+"""Closed-loop evaluation: a trained policy acts keyframe by keyframe in a ManiSkill task.
+
+At each keyframe step the task state is rendered by a camera twin of the physics env (the cameras are only drawn
+when the policy needs an observation), the policy predicts the next keyframe pose, gripper state and
+ignore-collision flag, the motion planner (the demonstrators' screw planner) moves the arm there, and then the
+gripper opens or closes. An episode ends on success or after ``max_keyframes`` steps. SAM2Act+ keeps its memory
+across the steps of one episode and is reset at the start of the next (``policy.reset()``).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import sapien
+import torch
+
+import tasks  # noqa: F401  (registers the task pack)
+from sam2act_ms.models.config import model_config_from_dict
+from sam2act_ms.models.policy import SAM2ActPolicy, build_policy
+from sam2act_ms.models.sam2act_plus import SAM2ActPlus, build_sam2act_plus, plus_config_from_dict
+from tasks.demonstrators.common import PlanningFailed, ScriptedArm
+from tasks.demos.render import ObservationRenderer
+from trainer.common import load_checkpoint
+
+Policy = SAM2ActPolicy | SAM2ActPlus
+
+
+def load_trained_policy(path: str, device: torch.device) -> tuple[Policy, dict]:
+    """A stage-1 (SAM2Act) or stage-2 (SAM2Act+) training checkpoint -> the policy in eval mode and its record
+    (``stage``, ``step``, ``data``: cameras, image size, tasks, instructions)."""
+    state = load_checkpoint(path)
+    if state["stage"] == "stage1":
+        policy: Policy = build_policy(model_config_from_dict(state["model_config"]))
+    elif state["stage"] == "stage2":
+        policy = build_sam2act_plus(plus_config_from_dict(state["model_config"]))
+    else:
+        raise ValueError(f"{path}: unknown stage {state['stage']!r}; expected stage1 or stage2")
+    policy.load_state_dict(state["model"])
+    info = {k: state[k] for k in ("stage", "step", "saved_at") if k in state}
+    info["data"] = state.get("data", {})
+    return policy.to(device).eval(), info
+
+
+@dataclass
+class EpisodeResult:
+    task: str
+    seed: int
+    variation: int
+    success: bool
+    keyframes: int  # policy steps taken
+    planning_failures: int  # predicted poses the planner could not reach (the arm stays; the gripper still acts)
+    seconds: float
+    subgoals: dict[str, bool] = field(default_factory=dict)  # latched flags of evaluate() at the end
+
+
+class Rollout:
+    """One task's physics env (state only, ``pd_joint_pos``) and its camera twin, built once, reused per episode."""
+
+    def __init__(self, env_id: str, image_size: int, perturbation: list[str] | None = None):
+        kwargs: dict[str, Any] = {} if not perturbation else {"perturbation": list(perturbation)}
+        self.env_id = env_id
+        self.physics = gym.make(env_id, obs_mode="none", render_backend="none", control_mode="pd_joint_pos",
+                                **kwargs)
+        self.camera = ObservationRenderer(env_id, image_size=image_size, **kwargs)
+
+    def observe(self) -> dict:
+        """The camera observation (batched, as ``env.get_obs()``) of the physics env's current state."""
+        camera = self.camera.env.unwrapped
+        camera.set_state_dict(self.physics.unwrapped.get_state_dict())
+        return camera.get_obs()
+
+    def run(self, policy: Policy, seed: int, max_keyframes: int, frames: list[np.ndarray] | None = None
+            ) -> EpisodeResult:
+        """One episode from ``reset(seed=seed)``; appends the front camera image of each step to ``frames``."""
+        start = time.perf_counter()
+        options = {"reconfigure": True}
+        self.physics.reset(seed=seed, options=options)
+        self.camera.env.reset(seed=seed, options=options)
+        task = self.physics.unwrapped
+        instruction = task.instruction
+        arm = ScriptedArm(self.physics)
+        policy.reset()
+        failures, steps, gripper_open = 0, 0, True
+        success = False
+        for steps in range(1, max_keyframes + 1):
+            obs = self.observe()
+            if frames is not None:
+                frames.append(obs["sensor_data"]["front"]["rgb"][0].cpu().numpy())
+            position, quaternion, want_open, ignore = policy.predict(obs, instruction)
+            pose = sapien.Pose(p=position[0].cpu().numpy().astype(np.float64),
+                               q=quaternion[0].cpu().numpy().astype(np.float64))
+            try:
+                arm.move(pose, ignore_collision=bool(ignore[0]))
+            except PlanningFailed:
+                failures += 1
+            if bool(want_open[0]) != gripper_open:
+                arm.open_gripper() if bool(want_open[0]) else arm.close_gripper()
+                gripper_open = bool(want_open[0])
+            if bool(task.evaluate()["success"][0]):
+                success = True
+                break
+        if frames is not None:
+            frames.append(self.observe()["sensor_data"]["front"]["rgb"][0].cpu().numpy())
+        flags = {k: bool(v[0]) for k, v in task.evaluate().items() if torch.is_tensor(v) and v.dtype == torch.bool}
+        return EpisodeResult(self.env_id, seed, int(task.variation[0]), success, steps, failures,
+                             round(time.perf_counter() - start, 2), flags)
+
+    def close(self) -> None:
+        self.physics.close()
+        self.camera.close()
+
+
+def result_row(result: EpisodeResult) -> dict:
+    return asdict(result)
+
+
+__all__ = ["EpisodeResult", "Rollout", "load_trained_policy", "result_row"]

@@ -1,0 +1,114 @@
+"""Closed-loop evaluation: the keyframe executor solves the tasks when fed the demo keyframes, the policy is reset
+per episode, and `python -m eval` writes resumable per-episode records, tables and galleries."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import torch
+
+import eval.__main__ as eval_cli
+from eval.rollout import Rollout, load_trained_policy
+from sam2act_ms.data.demos import iter_episodes
+from sam2act_ms.models.sam2act_plus import SAM2ActPlus
+from trainer import stage1
+from trainer.common import DataConfig, OptimConfig, RunConfig
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+class DemoKeyframes:
+    """A 'policy' that replays one demo's keyframes: what a perfect SAM2Act would predict."""
+
+    def __init__(self, episode):
+        self.kf = episode.keyframes
+        self.resets = 0
+
+    def reset(self) -> None:
+        self.k = 0
+        self.resets += 1
+
+    def predict(self, obs, instruction):
+        assert obs["sensor_data"]["front"]["rgb"].shape == (1, 64, 64, 3)  # rendered at the demos' size
+        k = min(self.k, len(self.kf) - 1)
+        self.k += 1
+        pose = torch.from_numpy(self.kf.tcp_pose[k:k + 1])
+        return (pose[:, :3], pose[:, 3:], torch.tensor([bool(self.kf.gripper_open[k])]),
+                torch.tensor([bool(self.kf.ignore_collision[k])]))
+
+
+@pytest.mark.parametrize("task", ["ReopenDrawer-v1", "PutBlockBack-v1"])
+def test_demo_keyframes_executed_closed_loop_solve_the_task(memorybench_demos, task):
+    episode = next(iter_episodes(memorybench_demos / task, load_observations=False))
+    oracle = DemoKeyframes(episode)
+    rollout = Rollout(task, image_size=64)
+    frames = []
+    result = rollout.run(oracle, episode.seed, max_keyframes=25, frames=frames)
+    rollout.close()
+    assert result.success and result.planning_failures == 0, result
+    assert result.keyframes == len(episode.keyframes) and oracle.resets == 1
+    assert result.variation == episode.meta["variation"]
+    assert len(frames) == result.keyframes + 1
+
+
+def test_a_policy_that_stays_put_fails(memorybench_demos):
+    class Stay(DemoKeyframes):
+        def predict(self, obs, instruction):
+            p, q, g, c = super().predict(obs, instruction)
+            first = torch.from_numpy(self.kf.tcp_pose[:1])
+            return first[:, :3], first[:, 3:], torch.tensor([True]), c
+
+    episode = next(iter_episodes(memorybench_demos / "ReopenDrawer-v1", load_observations=False))
+    rollout = Rollout("ReopenDrawer-v1", image_size=64)
+    result = rollout.run(Stay(episode), episode.seed, max_keyframes=3)
+    rollout.close()
+    assert not result.success and result.keyframes == 3
+
+
+@pytest.fixture(scope="module")
+def checkpoint(memorybench_demos, tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("eval_ckpt") / "stage1"
+    stage1.train(stage1.Stage1Config(
+        model=str(REPO / "configs/model/sam2act_cpu.yaml"), batch_size=2,
+        data=DataConfig(demos=str(memorybench_demos), tasks=["ReopenDrawer-v1"],
+                        replay=str(run_dir.parent / "replay"), starts_every=20),
+        optim=OptimConfig(warmup_steps=1),
+        run=RunConfig(dir=str(run_dir), steps=1, image_every=0, device="cpu")))
+    return run_dir / "checkpoints/last.pt"
+
+
+def test_eval_cli_writes_results_and_resumes(checkpoint, tmp_path, capsys):
+    out = tmp_path / "eval"
+    argv = ["--checkpoint", str(checkpoint), "--episodes", "2", "--max-keyframes", "2", "--out", str(out)]
+    assert eval_cli.main(argv) == 0
+    assert "| ReopenDrawer-v1 | 2 |" in capsys.readouterr().out
+    report = json.loads((out / "none/results.json").read_text())
+    assert report["setting"] == "none" and report["checkpoint"]["stage"] == "stage1"
+    summary = report["tasks"]["ReopenDrawer-v1"]  # the trained-on tasks are the default
+    assert summary["episodes"] == 2 and 0.0 <= summary["success_rate"] <= 1.0
+    assert [row["seed"] for row in report["episodes"]["ReopenDrawer-v1"]] == [1_000_000, 1_000_001]
+    assert (out / "none/gallery_ReopenDrawer-v1.png").stat().st_size > 0
+    assert (out / "none/results.md").read_text().startswith("Setting `none`")
+    records = sorted((out / "none/ReopenDrawer-v1").glob("seed_*.json"))
+    stamps = [p.stat().st_mtime_ns for p in records]
+    assert eval_cli.main(argv) == 0  # every episode is committed: nothing runs again
+    assert [p.stat().st_mtime_ns for p in records] == stamps
+
+
+def test_stage2_checkpoint_loads_as_sam2act_plus_and_bad_input_is_named(checkpoint, memorybench_demos, tmp_path):
+    from trainer import stage2
+
+    run_dir = tmp_path / "stage2"
+    stage2.train(stage2.Stage2Config(
+        model=str(REPO / "configs/model/sam2act_plus_cpu.yaml"), init=str(checkpoint), window=2,
+        data=DataConfig(demos=str(memorybench_demos), tasks=["ReopenDrawer-v1"],
+                        replay=str(checkpoint.parents[2] / "replay"), starts_every=20),
+        optim=OptimConfig(warmup_steps=1), run=RunConfig(dir=str(run_dir), steps=1, image_every=0, device="cpu")))
+    policy, info = load_trained_policy(str(run_dir / "checkpoints/last.pt"), torch.device("cpu"))
+    assert isinstance(policy, SAM2ActPlus) and info["stage"] == "stage2" and not policy.training
+    assert info["data"]["image_size"] == 64 and info["data"]["tasks"] == ["ReopenDrawer-v1"]
+    with pytest.raises(ValueError, match="unknown perturbation\\(s\\) \\['fog'\\]"):
+        eval_cli.main(["--checkpoint", str(checkpoint), "--perturbation", "fog", "--out", str(tmp_path)])
+    with pytest.raises(FileNotFoundError, match="checkpoint not found"):
+        eval_cli.main(["--checkpoint", str(tmp_path / "nope.pt"), "--out", str(tmp_path)])
