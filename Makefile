@@ -2,9 +2,10 @@
 # Both bootstrap the machine first (Mesa lavapipe for SAPIEN, .venv with the project), idempotently.
 PY := .venv/bin/python
 export OMP_NUM_THREADS ?= 2
-DEMO_EPISODES ?= 4
+DEMO_EPISODES ?= 8
 DEMO_WORKERS ?= 2
 DEMO_OUT ?= data/demos
+EVAL_EPISODES ?= 3
 TASKS := ReopenDrawer-v1 PutBlockBack-v1 RearrangeBlock-v1
 
 .PHONY: setup test test-slow demo gallery bench clean
@@ -18,12 +19,17 @@ test: setup
 test-slow: setup
 	$(PY) -m pytest -q -m slow
 
-# Until training lands: a few demos per task, then the task gallery.
+# The whole pipeline at CPU scale: demos -> stage 1 (SAM2Act) -> stage 2 (SAM2Act+) -> closed-loop evaluation of
+# both. Every step resumes where it stopped; rerunning skips what is done.
 demo: setup
 	@for t in $(TASKS); do \
 		$(PY) -m tasks.generate --task $$t --episodes $(DEMO_EPISODES) --out $(DEMO_OUT) --workers $(DEMO_WORKERS) || exit 1; \
 	done
 	$(PY) -m tasks.task_gallery --out docs
+	$(PY) -m trainer.stage1 --config configs/train/stage1_cpu.yaml data.demos=$(DEMO_OUT)
+	$(PY) -m trainer.stage2 --config configs/train/stage2_cpu.yaml data.demos=$(DEMO_OUT)
+	$(PY) -m eval --checkpoint runs/stage1/checkpoints/last.pt --episodes $(EVAL_EPISODES) --out runs/eval/sam2act
+	$(PY) -m eval --checkpoint runs/stage2/checkpoints/last.pt --episodes $(EVAL_EPISODES) --out runs/eval/sam2act_plus
 
 bench: setup
 	$(PY) -m tasks.bench

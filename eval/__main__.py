@@ -51,14 +51,17 @@ def load_done(path: Path, checkpoint_id: dict) -> EpisodeResult | None:
     return None
 
 
-def strip_picture(frames: list[np.ndarray], label: str) -> np.ndarray:
-    """Front-camera images of one episode side by side, each numbered with its keyframe step."""
+def strip_picture(frames: list[np.ndarray], label: str, per_row: int = 13) -> np.ndarray:
+    """Front-camera images of one episode in rows of ``per_row``, each numbered with its keyframe step."""
     panels = []
     for i, frame in enumerate(frames):
         image = np.ascontiguousarray(frame[..., :3]).copy()
         cv2.putText(image, str(i), (3, 12), cv2.FONT_HERSHEY_SIMPLEX, 0.35, (255, 255, 255), 1, cv2.LINE_AA)
         panels.append(image)
-    strip = np.concatenate(panels, axis=1)
+    blank = np.zeros_like(panels[0])
+    panels += [blank] * (-len(panels) % per_row if len(panels) > per_row else 0)
+    rows = [np.concatenate(panels[i:i + per_row], axis=1) for i in range(0, len(panels), per_row)]
+    strip = np.concatenate(rows, axis=0)
     header = np.zeros((16, strip.shape[1], 3), np.uint8)
     cv2.putText(header, label, (3, 12), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1, cv2.LINE_AA)
     return np.concatenate([header, strip], axis=0)

@@ -112,3 +112,41 @@ def test_stage2_checkpoint_loads_as_sam2act_plus_and_bad_input_is_named(checkpoi
         eval_cli.main(["--checkpoint", str(checkpoint), "--perturbation", "fog", "--out", str(tmp_path)])
     with pytest.raises(FileNotFoundError, match="checkpoint not found"):
         eval_cli.main(["--checkpoint", str(tmp_path / "nope.pt"), "--out", str(tmp_path)])
+
+
+def test_an_empty_plan_leaves_the_arm_where_it_is(monkeypatch):
+    import gymnasium as gym
+    import numpy as np
+
+    from tasks.demonstrators.common import ScriptedArm
+
+    env = gym.make("ReopenDrawer-v1", obs_mode="none", render_backend="none", control_mode="pd_joint_pos")
+    env.reset(seed=0)
+    arm = ScriptedArm(env)
+    # the planner's answer when the target is the current pose: success with a path of no waypoints
+    monkeypatch.setattr(arm.solver.planner, "plan_screw",
+                        lambda *args, **kwargs: {"status": "Success", "position": np.zeros((0, 7)),
+                                                 "velocity": np.zeros((0, 7))})
+    before = env.unwrapped.elapsed_steps.clone()
+    arm.move(arm.top_down_pose(np.array([0.0, -0.1, 0.2])))
+    assert torch.equal(env.unwrapped.elapsed_steps, before)
+    env.close()
+
+
+def test_a_planner_error_is_a_planning_failure(monkeypatch):
+    import gymnasium as gym
+    import numpy as np
+
+    from tasks.demonstrators.common import PlanningFailed, ScriptedArm
+
+    env = gym.make("ReopenDrawer-v1", obs_mode="none", render_backend="none", control_mode="pd_joint_pos")
+    env.reset(seed=0)
+    arm = ScriptedArm(env)
+
+    def degenerate(*args, **kwargs):
+        raise RuntimeError("Fail to parameterize path")  # what mplib's TOPP raises on a degenerate path
+
+    monkeypatch.setattr(arm.solver.planner, "plan_screw", degenerate)
+    with pytest.raises(PlanningFailed, match="no plan to pose"):
+        arm.move(arm.top_down_pose(np.array([0.0, -0.1, 0.2])))
+    env.close()

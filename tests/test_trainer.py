@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import shutil
 import signal
 import socket
 from pathlib import Path
@@ -72,6 +73,8 @@ def test_stage1_writes_checkpoints_metrics_images_and_summary(straight_run):
 
     events = EventAccumulator(str(run_dir / "tensorboard")).Reload()
     assert "train/coarse_heatmap" in events.Tags()["images"]
+    assert sorted(p.name for p in (run_dir / "images").iterdir()) == ["train_coarse_heatmap_0000002.png",
+                                                                      "train_coarse_heatmap_0000004.png"]
     assert {"train/loss", "train/coarse_heatmap", "train/rot_x", "train/lr"} <= set(events.Tags()["scalars"])
 
 
@@ -218,6 +221,15 @@ def test_bad_settings_raise_clear_errors(straight_run, memorybench_demos, tmp_pa
     mismatched = dataclasses.replace(mismatched, model_overrides=["mvt.depth_joint=1"])
     with pytest.raises(ValueError, match="in sections \\['mvt'\\]"):
         stage2.train(mismatched)
+    demos = tmp_path / "demos"  # the same config on demos that changed under the run
+    shutil.copytree(memorybench_demos, demos)
+    moved = stage1_config(demos, tmp_path / "moved", 2)
+    moved = dataclasses.replace(moved, data=dataclasses.replace(moved.data, replay=str(tmp_path / "replay")))
+    stage1.train(dataclasses.replace(moved, run=dataclasses.replace(moved.run, steps=1)))
+    for path in (demos / "ReopenDrawer-v1/episodes").glob("seed_0000001.*"):
+        path.unlink()
+    with pytest.raises(ValueError, match="trained on other demos"):
+        stage1.train(moved)
     yaml_path = tmp_path / "bad.yaml"
     yaml_path.write_text("batch_size: 8\nrun:\n  stepz: 3\n")
     with pytest.raises(ValueError, match="unknown config key\\(s\\) \\['stepz'\\]"):

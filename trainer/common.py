@@ -25,7 +25,7 @@ from torch import nn
 from tqdm import tqdm
 
 from sam2act_ms.utils.config import apply_overrides, from_dict, load_yaml, to_dict
-from sam2act_ms.utils.io import atomic_path, write_json_atomic
+from sam2act_ms.utils.io import atomic_path, write_bytes_atomic, write_json_atomic
 
 log = logging.getLogger(__name__)
 
@@ -277,8 +277,17 @@ class RunLogger:
             f.write(json.dumps({"step": step, **{f"{prefix}/{k}": v for k, v in metrics.items()}}) + "\n")
 
     def image(self, step: int, tag: str, image_hwc: torch.Tensor) -> None:
-        if self.enabled:
-            self.writer.add_image(tag, image_hwc.clamp(0, 1).cpu(), step, dataformats="HWC")
+        """A (H, W, 3) [0, 1] picture: to tensorboard and as ``images/<tag>_<step>.png``."""
+        if not self.enabled:
+            return
+        image = image_hwc.clamp(0, 1).cpu()
+        self.writer.add_image(tag, image, step, dataformats="HWC")
+        import cv2
+
+        rgb = (image.numpy() * 255).round().astype("uint8")
+        ok, buf = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+        if ok:
+            write_bytes_atomic(self.run_dir / "images" / f"{tag.replace('/', '_')}_{step:07d}.png", buf.tobytes())
 
     def close(self) -> None:
         if self.writer is not None:
@@ -446,8 +455,9 @@ def rank_generators(seed: int, rank: int, step: int = 0) -> dict[str, torch.Gene
             for i, name in enumerate(("sampler", "augment"))}
 
 
-def resume_state(run_dir: str, config: Any, stage: str, steps: int) -> dict | None:
-    """The checkpoint to resume from (``<run_dir>/checkpoints/last.pt``), checked against this run's config."""
+def resume_state(run_dir: str, config: Any, stage: str, steps: int, replay) -> dict | None:
+    """The checkpoint to resume from (``<run_dir>/checkpoints/last.pt``), checked against this run's config and
+    data (the replay's digest of its source episodes)."""
     path = checkpoint_path(run_dir)
     if not path.exists():
         return None
@@ -460,6 +470,10 @@ def resume_state(run_dir: str, config: Any, stage: str, steps: int) -> dict | No
                          f"Differences: {'; '.join(diffs)}")
     if state["step"] > steps:
         raise ValueError(f"{path} is at step {state['step']}, beyond run.steps={steps}")
+    saved_digest = state.get("data", {}).get("replay_digest")
+    if saved_digest != replay.record["digest"]:
+        raise ValueError(f"{path} was trained on other demos than {replay.path} now holds (replay digest "
+                         f"{saved_digest} -> {replay.record['digest']}); use a new run.dir")
     return state
 
 
@@ -475,22 +489,59 @@ def resume_rng(state: dict, ctx: Dist, generators: dict[str, torch.Generator], s
     torch.manual_seed(seed + ctx.rank + 104_729 * state["step"])
 
 
-def saver(stage: str, config: Any, model_config: Any, model: nn.Module, optimizer: torch.optim.Optimizer,
-          scheduler: torch.optim.lr_scheduler.LambdaLR, generators: dict[str, torch.Generator], replay,
-          ctx: Dist) -> Callable[[int, bool], None]:
-    """The ``Loop.save`` of a stage: gathers every rank's RNG, rank 0 writes."""
-    data_info = replay_info(replay)
+@dataclass
+class Session:
+    """What one stage's run resumes, checkpoints and reports together."""
 
-    def save(step: int, keep: bool) -> None:
-        rng = all_ranks(capture_rng(generators), ctx)
-        if ctx.is_main:
-            save_checkpoint(config.run.dir, step, stage, config, model_config, model, optimizer, scheduler, rng,
-                            keep, data_info)
-    return save
+    stage: str
+    config: Any  # the stage config (with .run)
+    model_config: Any
+    model: nn.Module  # the module whose state_dict is checkpointed (not the DDP wrapper)
+    optimizer: torch.optim.Optimizer
+    scheduler: torch.optim.lr_scheduler.LambdaLR
+    generators: dict[str, torch.Generator]
+    replay: Any
+    ctx: Dist
+
+    def resume(self) -> int:
+        """Load ``<run.dir>/checkpoints/last.pt`` when there is one -> the step to start from."""
+        run = self.config.run
+        state = resume_state(run.dir, self.config, self.stage, run.steps, self.replay)
+        if state is None:
+            return 0
+        self.model.load_state_dict(state["model"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.scheduler.load_state_dict(state["scheduler"])
+        resume_rng(state, self.ctx, self.generators, run.seed)
+        log.info("resuming %s at step %d", run.dir, state["step"])
+        return state["step"]
+
+    def save(self, step: int, keep: bool) -> None:
+        """Called on every rank: gathers every rank's RNG; rank 0 writes."""
+        rng = all_ranks(capture_rng(self.generators), self.ctx)
+        if self.ctx.is_main:
+            save_checkpoint(self.config.run.dir, step, self.stage, self.config, self.model_config, self.model,
+                            self.optimizer, self.scheduler, rng, keep, replay_info(self.replay))
+
+    def train(self, start: int, train_step: Callable[[int], dict[str, float]], image_tag: str,
+              image: Callable[[], torch.Tensor], extra: dict) -> dict:
+        """Run the shared loop from ``start`` -> the summary (``extra`` added), written by rank 0."""
+        run = self.config.run
+        logger = RunLogger(run.dir, self.ctx.is_main)
+        if self.ctx.is_main:
+            truncate_metrics(run.dir, start)
+            (logger.run_dir / "config.yaml").write_text(config_yaml(self.config))
+        loop = Loop(self.stage, run, train_step, self.save, lambda step: logger.image(step, image_tag, image()))
+        summary = run_loop(loop, self.ctx, logger, start)
+        summary.update(extra)
+        if self.ctx.is_main:
+            write_summary(run.dir, summary)
+        logger.close()
+        return summary
 
 
 def replay_info(replay) -> dict:
     """What a policy trained on ``replay`` expects of its observations."""
     rgb = replay.transitions["obs", "sensor_data", replay.cameras[0], "rgb"]
     return {"cameras": replay.cameras, "image_size": int(rgb.shape[1]), "tasks": replay.env_ids,
-            "instructions": replay.instructions}
+            "instructions": replay.instructions, "replay_digest": replay.record["digest"]}

@@ -20,9 +20,8 @@ from sam2act_ms.models.config import load_model_config
 from sam2act_ms.models.policy import SAM2ActPolicy, build_policy
 from trainer.batch import AugmentConfig, model_batch
 from trainer.common import (
-    DataConfig, Loop, OptimConfig, RunConfig, RunLogger, build_optimizer, check_positive, cli, clip_and_step,
-    close_distributed, config_yaml, heatmap_picture, init_distributed, open_replay, per_rank_batch, rank_generators,
-    resume_rng, resume_state, run_loop, saver, truncate_metrics, wrap_ddp, write_summary,
+    DataConfig, OptimConfig, RunConfig, Session, build_optimizer, check_positive, cli, clip_and_step,
+    close_distributed, heatmap_picture, init_distributed, open_replay, per_rank_batch, rank_generators, wrap_ddp,
 )
 
 log = logging.getLogger("trainer.stage1")
@@ -79,15 +78,8 @@ def train(cfg: Stage1Config) -> dict:
         optimizer, scheduler = build_optimizer(iter(params), cfg.optim, cfg.batch_size, cfg.run.steps)
         generators = rank_generators(cfg.run.seed, ctx.rank)
         torch.manual_seed(cfg.run.seed + ctx.rank)  # this rank's dropout and fine-view noise
-        start = 0
-        state = resume_state(cfg.run.dir, cfg, "stage1", cfg.run.steps)
-        if state is not None:
-            policy.load_state_dict(state["model"])
-            optimizer.load_state_dict(state["optimizer"])
-            scheduler.load_state_dict(state["scheduler"])
-            resume_rng(state, ctx, generators, cfg.run.seed)
-            start = state["step"]
-            log.info("resuming %s at step %d", cfg.run.dir, start)
+        session = Session("stage1", cfg, model_cfg, policy, optimizer, scheduler, generators, replay, ctx)
+        start = session.resume()
         buffer = replay.transition_buffer(local_batch, generators["sampler"])
         model = wrap_ddp(PolicyLoss(policy), ctx)
         last_batch: dict[str, torch.Tensor] = {}
@@ -101,19 +93,8 @@ def train(cfg: Stage1Config) -> dict:
             last_batch.update(batch)
             return metrics
 
-        logger = RunLogger(cfg.run.dir, ctx.is_main)
-        if ctx.is_main:
-            truncate_metrics(cfg.run.dir, start)
-            (logger.run_dir / "config.yaml").write_text(config_yaml(cfg))
-        loop = Loop("stage1", cfg.run, train_step,
-                    saver("stage1", cfg, model_cfg, policy, optimizer, scheduler, generators, replay, ctx),
-                    lambda step: logger.image(step, "train/coarse_heatmap", heatmap_image(policy, last_batch)))
-        summary = run_loop(loop, ctx, logger, start)
-        summary.update(batch_size=cfg.batch_size, transitions=len(replay), tasks=replay.env_ids)
-        if ctx.is_main:
-            write_summary(cfg.run.dir, summary)
-        logger.close()
-        return summary
+        return session.train(start, train_step, "train/coarse_heatmap", lambda: heatmap_image(policy, last_batch),
+                             {"batch_size": cfg.batch_size, "transitions": len(replay), "tasks": replay.env_ids})
     finally:
         close_distributed()
 

@@ -21,10 +21,9 @@ from sam2act_ms.models.sam2act_plus import SAM2ActPlus, build_sam2act_plus, load
 from sam2act_ms.utils.config import to_dict
 from trainer.batch import AugmentConfig, window_batch
 from trainer.common import (
-    DataConfig, Loop, OptimConfig, RunConfig, RunLogger, build_optimizer, check_positive, cli, clip_and_step,
-    close_distributed, config_yaml, heatmap_picture, init_distributed, load_checkpoint, open_replay,
-    per_rank_batch, rank_generators, resume_rng, resume_state, run_loop, saver, truncate_metrics, wrap_ddp,
-    write_summary,
+    DataConfig, OptimConfig, RunConfig, Session, build_optimizer, check_positive, cli, clip_and_step,
+    close_distributed, heatmap_picture, init_distributed, load_checkpoint, open_replay, per_rank_batch,
+    rank_generators, wrap_ddp,
 )
 
 log = logging.getLogger("trainer.stage2")
@@ -116,15 +115,8 @@ def train(cfg: Stage2Config) -> dict:
         optimizer, scheduler = build_optimizer(iter(params), cfg.optim, cfg.windows * window, cfg.run.steps)
         generators = rank_generators(cfg.run.seed, ctx.rank)
         torch.manual_seed(cfg.run.seed + ctx.rank)
-        start = 0
-        state = resume_state(cfg.run.dir, cfg, "stage2", cfg.run.steps)
-        if state is not None:
-            plus.load_state_dict(state["model"])
-            optimizer.load_state_dict(state["optimizer"])
-            scheduler.load_state_dict(state["scheduler"])
-            resume_rng(state, ctx, generators, cfg.run.seed)
-            start = state["step"]
-            log.info("resuming %s at step %d", cfg.run.dir, start)
+        session = Session("stage2", cfg, plus_cfg, plus, optimizer, scheduler, generators, replay, ctx)
+        start = session.resume()
         buffer = replay.window_buffer(window, local_windows, generators["sampler"])
         model = wrap_ddp(plus, ctx)  # SAM2ActPlus.forward is forward_window
         last_batch: dict[str, torch.Tensor] = {}
@@ -138,20 +130,10 @@ def train(cfg: Stage2Config) -> dict:
             last_batch.update(batch)
             return metrics
 
-        logger = RunLogger(cfg.run.dir, ctx.is_main)
-        if ctx.is_main:
-            truncate_metrics(cfg.run.dir, start)
-            (logger.run_dir / "config.yaml").write_text(config_yaml(cfg))
-        loop = Loop("stage2", cfg.run, train_step,
-                    saver("stage2", cfg, plus_cfg, plus, optimizer, scheduler, generators, replay, ctx),
-                    lambda step: logger.image(step, "train/memory_heatmap", memory_heatmap_image(plus, last_batch)))
-        summary = run_loop(loop, ctx, logger, start)
-        summary.update(windows=cfg.windows, window=window, init=cfg.init, chains=len(replay.chain_lengths()),
-                       tasks=replay.env_ids)
-        if ctx.is_main:
-            write_summary(cfg.run.dir, summary)
-        logger.close()
-        return summary
+        return session.train(start, train_step, "train/memory_heatmap",
+                             lambda: memory_heatmap_image(plus, last_batch),
+                             {"windows": cfg.windows, "window": window, "init": cfg.init,
+                              "chains": len(replay.chain_lengths()), "tasks": replay.env_ids})
     finally:
         close_distributed()
 

@@ -53,11 +53,16 @@ class ScriptedArm:
         flipped = pose * sapien.Pose(q=[0.0, 0.0, 0.0, 1.0])
         with contextlib.redirect_stdout(io.StringIO()):
             for candidate in (pose, flipped):
-                result = self.solver.move_to_pose_with_screw(candidate, refine_steps=refine_steps)
-                if result != -1:
+                try:
+                    plan = self.solver.move_to_pose_with_screw(candidate, dry_run=True)
+                except RuntimeError:  # mplib's time parameterization rejects degenerate paths
+                    plan = -1
+                if plan != -1:
                     break
-        if result == -1:
+        if plan == -1:
             raise PlanningFailed(f"no plan to pose p={np.round(pose.p, 3)} q={np.round(pose.q, 3)}")
+        if len(plan["position"]):  # an empty plan: the arm is already there (ManiSkill's follow_path would crash)
+            self.solver.follow_path(plan, refine_steps=refine_steps)
 
     def go_home(self, max_joint_speed: float = 1.0, settle_steps: int = 5) -> None:
         """Move the arm back to its rest configuration by smooth joint-space interpolation (free-space motion)."""
