@@ -430,8 +430,9 @@ def cli(prog: str, doc: str, config_cls: type, train_fn: Callable[[Any], dict], 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
     summary = train_fn(load_train_config(config_cls, args.config, args.overrides))
     loss = summary["final"].get("loss", float("nan"))
-    print(f"{prog}: {summary['steps']}/{summary['target_steps']} steps in {summary['seconds']} s, "
-          f"final loss {loss:.4f}; checkpoint {summary['checkpoint']}")
+    if int(os.environ.get("RANK", "0")) == 0:
+        print(f"{prog}: {summary['steps']}/{summary['target_steps']} steps in {summary['seconds']} s, "
+              f"final loss {loss:.4f}; checkpoint {summary['checkpoint']}")
     return 130 if summary["interrupted"] else 0
 
 
