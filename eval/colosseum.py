@@ -1,6 +1,7 @@
 """The Colosseum table from per-(task, setting) success rates.
 
     python -m eval.colosseum results.json      # {task: {setting: rate | {seed: success, ...}}}
+    python -m eval.colosseum runs/eval/sam2act_plus   # the <setting>/results.json that `python -m eval` wrote
 
 Averaging convention (the one stated in the README):
 
@@ -21,6 +22,7 @@ import argparse
 import json
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Mapping
 
 from tasks.perturbations.factors import FACTORS, NONE, SETTINGS
@@ -108,12 +110,28 @@ def markdown(rows: list[FactorRow], tasks: list[str]) -> str:
     return "\n".join(lines)
 
 
+def collect_eval_results(root: str | Path) -> dict[str, dict[str, float]]:
+    """``{task: {setting: rate}}`` from the ``<root>/<setting>/results.json`` files of ``python -m eval --out root``."""
+    results: dict[str, dict[str, float]] = {}
+    files = sorted(Path(root).glob("*/results.json"))
+    if not files:
+        raise FileNotFoundError(f"no <setting>/results.json under {root}; run `python -m eval --out {root}` first")
+    for path in files:
+        report = json.loads(path.read_text())
+        for task, summary in report["tasks"].items():
+            results.setdefault(task, {})[report["setting"]] = summary["success_rate"]
+    return results
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("results", help="JSON {task: {setting: rate | {seed: success}}}")
+    parser.add_argument("results", help="JSON {task: {setting: rate | {seed: success}}}, or an eval --out folder")
     args = parser.parse_args(argv)
-    with open(args.results) as f:
-        results = json.load(f)
+    if Path(args.results).is_dir():
+        results = collect_eval_results(args.results)
+    else:
+        with open(args.results) as f:
+            results = json.load(f)
     print(markdown(colosseum_table(results), list(results)))
 
 

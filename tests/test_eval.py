@@ -96,6 +96,22 @@ def test_eval_cli_writes_results_and_resumes(checkpoint, tmp_path, capsys):
     assert [p.stat().st_mtime_ns for p in records] == stamps
 
 
+def test_eval_under_a_perturbation_feeds_the_colosseum_table(checkpoint, tmp_path, capsys):
+    from eval.colosseum import collect_eval_results
+    from eval.colosseum import main as colosseum_main
+
+    out = tmp_path / "eval"
+    for setting in ([], ["--perturbation", "light_color"]):
+        eval_cli.main(["--checkpoint", str(checkpoint), "--episodes", "1", "--max-keyframes", "1", "--out", str(out),
+                       *setting])
+    report = json.loads((out / "light_color/results.json").read_text())
+    assert report["setting"] == "light_color" and report["tasks"]["ReopenDrawer-v1"]["episodes"] == 1
+    assert collect_eval_results(out) == {"ReopenDrawer-v1": {"none": 0.0, "light_color": 0.0}}
+    capsys.readouterr()
+    colosseum_main([str(out)])
+    assert "| light_color |" in capsys.readouterr().out
+
+
 def test_stage2_checkpoint_loads_as_sam2act_plus_and_bad_input_is_named(checkpoint, memorybench_demos, tmp_path):
     from trainer import stage2
 
