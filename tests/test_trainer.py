@@ -48,6 +48,27 @@ def weights(run_dir: Path) -> dict[str, torch.Tensor]:
     return load_checkpoint(run_dir / "checkpoints/last.pt")["model"]
 
 
+def on_call(n: int, action, real):
+    """``real`` wrapped so that its ``n``-th call runs ``action()`` first (a crash, a Ctrl-C)."""
+    calls = []
+
+    def wrapped(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == n:
+            action()
+        return real(*args, **kwargs)
+
+    return wrapped
+
+
+def ctrl_c() -> None:
+    signal.raise_signal(signal.SIGINT)
+
+
+def crash() -> None:
+    raise RuntimeError("simulated crash")
+
+
 def assert_same_weights(a: dict[str, torch.Tensor], b: dict[str, torch.Tensor]) -> None:
     assert a.keys() == b.keys()
     for k in a:
@@ -81,16 +102,8 @@ def test_stage1_writes_checkpoints_metrics_images_and_summary(straight_run):
 def test_run_resumed_after_a_crash_equals_an_uninterrupted_one(straight_run, memorybench_demos, tmp_path,
                                                               monkeypatch):
     straight, _ = straight_run
-    calls = []
     real_batch = trainer.batch.model_batch
-
-    def crash_in_step_three(*args, **kwargs):
-        calls.append(1)
-        if len(calls) == 3:
-            raise RuntimeError("simulated crash")
-        return real_batch(*args, **kwargs)
-
-    monkeypatch.setattr(stage1, "model_batch", crash_in_step_three)
+    monkeypatch.setattr(stage1, "model_batch", on_call(3, crash, real_batch))  # in step 3
     resumed = tmp_path / "resumed"
     with pytest.raises(RuntimeError, match="simulated crash"):
         stage1.train(stage1_config(memorybench_demos, resumed, 4))
@@ -105,16 +118,8 @@ def test_run_resumed_after_a_crash_equals_an_uninterrupted_one(straight_run, mem
 def test_stop_request_checkpoints_and_the_rerun_finishes_identically(straight_run, memorybench_demos, tmp_path,
                                                                      monkeypatch):
     straight, _ = straight_run
-    calls = []
     real_batch = trainer.batch.model_batch
-
-    def batch_then_ctrl_c(*args, **kwargs):
-        calls.append(1)
-        if len(calls) == 2:
-            signal.raise_signal(signal.SIGINT)  # Ctrl-C in the middle of the second step
-        return real_batch(*args, **kwargs)
-
-    monkeypatch.setattr(stage1, "model_batch", batch_then_ctrl_c)
+    monkeypatch.setattr(stage1, "model_batch", on_call(2, ctrl_c, real_batch))  # Ctrl-C in the second step
     run_dir = tmp_path / "stopped"
     summary = stage1.train(stage1_config(memorybench_demos, run_dir, 4))
     assert summary["interrupted"] and summary["steps"] == 2
@@ -190,15 +195,7 @@ def test_stage2_trains_only_the_memory_and_coarse_upsampler_and_resumes(straight
     assert any(k.startswith("memory.") for k in after)
 
     real_batch = trainer.batch.window_batch
-    calls = []
-
-    def batch_then_ctrl_c(*args, **kwargs):
-        calls.append(1)
-        if len(calls) == 2:
-            signal.raise_signal(signal.SIGINT)
-        return real_batch(*args, **kwargs)
-
-    monkeypatch.setattr(stage2, "window_batch", batch_then_ctrl_c)
+    monkeypatch.setattr(stage2, "window_batch", on_call(2, ctrl_c, real_batch))
     assert stage2.train(stage2_config(memorybench_demos, init, tmp_path / "s2_resumed", 3))["steps"] == 2
     monkeypatch.setattr(stage2, "window_batch", real_batch)
     stage2.train(stage2_config(memorybench_demos, init, tmp_path / "s2_resumed", 3))
