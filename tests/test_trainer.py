@@ -65,6 +65,14 @@ def ctrl_c() -> None:
     signal.raise_signal(signal.SIGINT)
 
 
+@pytest.fixture
+def interactive_sigint():
+    """SIGINT as in a terminal (a background job, as CI may run us, starts with it ignored)."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
 def crash() -> None:
     raise RuntimeError("simulated crash")
 
@@ -116,7 +124,7 @@ def test_run_resumed_after_a_crash_equals_an_uninterrupted_one(straight_run, mem
 
 
 def test_stop_request_checkpoints_and_the_rerun_finishes_identically(straight_run, memorybench_demos, tmp_path,
-                                                                     monkeypatch):
+                                                                     monkeypatch, interactive_sigint):
     straight, _ = straight_run
     real_batch = trainer.batch.model_batch
     monkeypatch.setattr(stage1, "model_batch", on_call(2, ctrl_c, real_batch))  # Ctrl-C in the second step
@@ -184,7 +192,7 @@ def test_two_process_ddp_keeps_ranks_in_sync_on_different_samples(memorybench_de
 
 
 def test_stage2_trains_only_the_memory_and_coarse_upsampler_and_resumes(straight_run, memorybench_demos, tmp_path,
-                                                                       monkeypatch):
+                                                                       monkeypatch, interactive_sigint):
     straight, _ = straight_run
     init = straight / "checkpoints/last.pt"
     summary = stage2.train(stage2_config(memorybench_demos, init, tmp_path / "s2", 3))
@@ -231,3 +239,19 @@ def test_bad_settings_raise_clear_errors(straight_run, memorybench_demos, tmp_pa
     yaml_path.write_text("batch_size: 8\nrun:\n  stepz: 3\n")
     with pytest.raises(ValueError, match="unknown config key\\(s\\) \\['stepz'\\]"):
         load_train_config(stage1.Stage1Config, str(yaml_path), [])
+
+
+def test_an_ignored_sigint_stays_ignored_and_sigterm_still_stops():
+    from trainer.common import GracefulStop
+
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        with GracefulStop() as stop:
+            assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+            signal.raise_signal(signal.SIGINT)
+            assert not stop.requested
+            signal.raise_signal(signal.SIGTERM)
+            assert stop.requested
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, previous)

@@ -338,7 +338,10 @@ class GracefulStop:
 
     def __enter__(self) -> "GracefulStop":
         for sig in (signal.SIGINT, signal.SIGTERM):
-            self._previous[sig] = signal.getsignal(sig)
+            previous = signal.getsignal(sig)
+            if previous is signal.SIG_IGN:  # e.g. SIGINT of a background job: stays ignored, as Python leaves it
+                continue
+            self._previous[sig] = previous
             signal.signal(sig, self._handle)
         return self
 
