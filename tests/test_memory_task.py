@@ -138,7 +138,7 @@ def test_sam2act_plus_solves_the_task_on_point_clouds():
     opt = torch.optim.AdamW(plus.stage2_parameters(), lr=2e-3)
     gen = torch.Generator().manual_seed(1)
     # The frozen network is untrained, so the memory's signal starts weak: the coarse upsampler first learns the
-    # 50/50 split at the later steps, and the memory breaks that symmetry only after ~250 steps.
+    # 50/50 split at the later steps; the memory had not broken that symmetry after 220 steps, it has after 500.
     for _ in range(500):
         loss, _ = plus.forward_window(point_cloud_windows(torch.randint(2, (4,), generator=gen), steps))
         opt.zero_grad()
