@@ -128,3 +128,15 @@ def test_bad_settings_are_named(memorybench_demos, tmp_path, replay):
         replay.window_buffer(99, 1, torch.Generator())
     assert not any(p.name.startswith(".r.partial") for p in tmp_path.iterdir())
     shutil.rmtree(tmp_path / "r", ignore_errors=True)
+
+
+def test_a_damaged_episode_is_refused_by_the_build(memorybench_demos, tmp_path):
+    from sam2act_ms.data.demos import CorruptEpisodeError
+
+    demos = tmp_path / "demos"
+    shutil.copytree(memorybench_demos / "ReopenDrawer-v1", demos / "ReopenDrawer-v1")
+    with open(demos / "ReopenDrawer-v1/episodes/seed_0000001.h5", "ab") as f:
+        f.write(b"\0")  # the h5 no longer matches its commit record
+    with pytest.raises(CorruptEpisodeError, match="seed_0000001.h5: size or sha256 differs"):
+        build_replay([demos / "ReopenDrawer-v1"], tmp_path / "r", CAMERAS, starts_every=20, progress=False)
+    assert not (tmp_path / "r").exists() and not list(tmp_path.glob(".r.partial*"))

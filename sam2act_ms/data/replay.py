@@ -39,7 +39,7 @@ from torchrl.data import TensorDictReplayBuffer, TensorStorage
 from torchrl.data.replay_buffers.samplers import RandomSampler, SliceSampler
 from tqdm import tqdm
 
-from sam2act_ms.data.demos import EPISODES_DIRNAME, Episode, load_episode, read_record
+from sam2act_ms.data.demos import EPISODES_DIRNAME, CorruptEpisodeError, Episode, load_episode
 from sam2act_ms.utils.io import write_json_atomic
 
 log = logging.getLogger(__name__)
@@ -116,7 +116,10 @@ def _map(tree: dict, fn) -> dict:
 
 
 def _sources(task_dirs: Sequence[Path], max_episodes: int | None) -> list[dict]:
-    """Per task: env id and the committed successful episodes (json path, h5 sha256), in seed order."""
+    """Per task: env id and the committed successful episodes (json path, h5 sha256), in seed order.
+
+    Reads the commit records only (no hashing): an up-to-date replay is reused without touching the h5 files, and a
+    build validates every episode when it loads it."""
     sources = []
     for task_dir in task_dirs:
         if not (task_dir / EPISODES_DIRNAME).is_dir():
@@ -127,7 +130,10 @@ def _sources(task_dirs: Sequence[Path], max_episodes: int | None) -> list[dict]:
         for path in paths:
             if path.name.endswith(".failed.json"):
                 continue
-            record = read_record(path)  # raises CorruptEpisodeError on a partial episode
+            try:
+                record = json.loads(path.read_text())
+            except (OSError, ValueError) as e:
+                raise CorruptEpisodeError(f"{path}: unreadable commit record ({e!r})") from e
             if not record["episodes"][0]["success"]:
                 continue
             env_id = record["env_info"]["env_id"]
