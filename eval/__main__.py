@@ -14,6 +14,7 @@ import argparse
 import json
 import logging
 import sys
+from dataclasses import asdict
 from pathlib import Path
 
 import cv2
@@ -21,7 +22,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from eval.rollout import EpisodeResult, Rollout, load_trained_policy, result_row
+from eval.rollout import EpisodeResult, Rollout, load_trained_policy
 from sam2act_ms.utils.io import write_bytes_atomic, write_json_atomic
 from tasks.generate import TEST_SEED_START
 from tasks.perturbations.factors import NONE, SETTINGS
@@ -128,18 +129,20 @@ def evaluate(checkpoint: str, tasks: list[str] | None, episodes: int, seed_start
         rollout: Rollout | None = None
         results: list[EpisodeResult] = []
         strips = []
+        gallery = out_dir / f"gallery_{task}.png"
+        need_gallery = not gallery.exists()  # then the first episodes run again even when committed
         for seed in tqdm(range(seed_start, seed_start + episodes), desc=f"eval {task}", unit="episode"):
             path = episode_record_path(out_dir, task, seed)
             done = load_done(path, checkpoint_id)
-            want_frames = seed - seed_start < GALLERY_EPISODES
-            if done is not None and not (want_frames and not (out_dir / f"gallery_{task}.png").exists()):
+            in_gallery = seed - seed_start < GALLERY_EPISODES
+            if done is not None and not (in_gallery and need_gallery):
                 results.append(done)
                 continue
             if rollout is None:
                 rollout = Rollout(task, int(data.get("image_size", 128)), perturbation)
-            frames: list[np.ndarray] | None = [] if want_frames else None
+            frames: list[np.ndarray] | None = [] if in_gallery else None
             result = rollout.run(policy, seed, max_keyframes, frames)
-            write_json_atomic(path, {"checkpoint": checkpoint_id, "result": result_row(result)})
+            write_json_atomic(path, {"checkpoint": checkpoint_id, "result": asdict(result)})
             results.append(result)
             if frames:
                 strips.append(strip_picture(frames, f"{task} seed {seed} variation {result.variation}: "
@@ -149,9 +152,9 @@ def evaluate(checkpoint: str, tasks: list[str] | None, episodes: int, seed_start
         if strips:
             width = max(s.shape[1] for s in strips)
             padded = [np.pad(s, ((0, 0), (0, width - s.shape[1]), (0, 0))) for s in strips]
-            write_png(out_dir / f"gallery_{task}.png", np.concatenate(padded, axis=0))
+            write_png(gallery, np.concatenate(padded, axis=0))
         summaries[task] = summarize(results)
-        all_rows[task] = [result_row(r) for r in results]
+        all_rows[task] = [asdict(r) for r in results]
     report = {"checkpoint": checkpoint_id, "setting": setting, "seed_start": seed_start,
               "max_keyframes": max_keyframes, "tasks": summaries, "episodes": all_rows}
     write_json_atomic(out_dir / "results.json", report)

@@ -9,7 +9,7 @@ across the steps of one episode and is reset at the start of the next (``policy.
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
@@ -113,8 +113,4 @@ class Rollout:
         self.camera.close()
 
 
-def result_row(result: EpisodeResult) -> dict:
-    return asdict(result)
-
-
-__all__ = ["EpisodeResult", "Rollout", "load_trained_policy", "result_row"]
+__all__ = ["EpisodeResult", "Rollout", "load_trained_policy"]

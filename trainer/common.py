@@ -7,11 +7,11 @@ samples from a generator seeded by ``seed + rank``; rank 0 alone writes checkpoi
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import logging
 import math
 import os
+import shutil
 import signal
 import time
 from dataclasses import dataclass, field
@@ -169,10 +169,9 @@ def clip_and_step(loss: torch.Tensor, optimizer: torch.optim.Optimizer,
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
     grads = [p.grad for p in params if p.grad is not None]
-    norm = torch.linalg.vector_norm(torch.stack([torch.linalg.vector_norm(g) for g in grads])) if grads else \
-        torch.zeros(())
+    norm = torch.nn.utils.get_total_norm(grads)
     if grad_clip is not None:
-        torch.nn.utils.clip_grad_norm_(params, grad_clip)
+        torch.nn.utils.clip_grads_with_norm_(params, grad_clip, norm)
     optimizer.step()
     scheduler.step()
     return float(norm)
@@ -199,9 +198,9 @@ def save_checkpoint(run_dir: str | Path, step: int, stage: str, config: Any, mod
     last = checkpoint_path(run_dir)
     with atomic_path(last) as tmp:
         torch.save(state, tmp)
-    if keep:
+    if keep:  # the same bytes: copy instead of serializing the state a second time
         with atomic_path(checkpoint_path(run_dir, step)) as tmp:
-            torch.save(state, tmp)
+            shutil.copyfile(last, tmp)
     return last
 
 
@@ -236,7 +235,12 @@ def restore_rng(state: dict, generators: dict[str, torch.Generator]) -> None:
 
 
 def compare_configs(saved: dict, current: Any, ignore: tuple[str, ...] = ("run.steps",)) -> list[str]:
-    """Dotted keys whose values differ between a checkpoint's config and this run's (resume guard)."""
+    """Differences between a checkpoint's config and this run's (resume guard): ``"key.sub: old -> new"``."""
+    return config_differences(saved, to_dict(current), ignore)
+
+
+def config_differences(a: dict, b: dict, ignore: tuple[str, ...] = ()) -> list[str]:
+    """``"key.sub: a -> b"`` for every leaf that differs between two nested config dicts (tuples equal lists)."""
     diffs: list[str] = []
 
     def walk(a: Any, b: Any, prefix: str) -> None:
@@ -246,7 +250,7 @@ def compare_configs(saved: dict, current: Any, ignore: tuple[str, ...] = ("run.s
         elif prefix not in ignore and _normal(a) != _normal(b):
             diffs.append(f"{prefix}: {a!r} -> {b!r}")
 
-    walk(saved, to_dict(current), "")
+    walk(a, b, "")
     return diffs
 
 
@@ -325,7 +329,7 @@ def heatmap_picture(images: torch.Tensor, logits: torch.Tensor, target_uv: torch
 def config_yaml(config: Any) -> str:
     import yaml
 
-    return yaml.safe_dump(json.loads(json.dumps(dataclasses.asdict(config))), sort_keys=False)
+    return yaml.safe_dump(json.loads(json.dumps(to_dict(config))), sort_keys=False)  # json: tuples -> lists
 
 
 # --------------------------------------------------------------------------------------------------- the loop

@@ -22,7 +22,8 @@ from sam2act_ms.utils.config import to_dict
 from trainer.batch import AugmentConfig, window_batch
 from trainer.common import (
     DataConfig, OptimConfig, RunConfig, Session, build_optimizer, check_positive, cli, clip_and_step,
-    close_distributed, heatmap_picture, init_distributed, load_checkpoint, open_replay, per_rank_batch,
+    close_distributed, config_differences, heatmap_picture, init_distributed, load_checkpoint, open_replay,
+    per_rank_batch,
     rank_generators, wrap_ddp,
 )
 
@@ -53,8 +54,7 @@ def build_from_stage1(cfg: Stage2Config) -> SAM2ActPlus:
     if state["stage"] != "stage1":
         raise ValueError(f"init={cfg.init!r} is a {state['stage']} checkpoint; stage 2 starts from a stage-1 one")
     ours = {k: v for k, v in to_dict(plus_cfg).items() if k != "memory"}
-    diffs = sorted(k for k in set(ours) | set(state["model_config"])
-                   if _plain(ours.get(k)) != _plain(state["model_config"].get(k)))
+    diffs = sorted({d.split(".")[0] for d in config_differences(state["model_config"], ours)})
     if diffs:
         raise ValueError(f"model={cfg.model!r} differs from the network in init={cfg.init!r} in sections {diffs}; "
                          "make the SAM2Act+ YAML's base the stage-1 model YAML")
@@ -62,12 +62,6 @@ def build_from_stage1(cfg: Stage2Config) -> SAM2ActPlus:
     plus.policy.load_state_dict(state["model"])
     plus.freeze_for_stage2()
     return plus
-
-
-def _plain(value):
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    return list(map(_plain, value)) if isinstance(value, (list, tuple)) else value
 
 
 def window_length(cfg: Stage2Config, plus: SAM2ActPlus) -> int:

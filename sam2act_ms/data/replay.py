@@ -39,7 +39,7 @@ from torchrl.data import TensorDictReplayBuffer, TensorStorage
 from torchrl.data.replay_buffers.samplers import RandomSampler, SliceSampler
 from tqdm import tqdm
 
-from sam2act_ms.data.demos import EPISODES_DIRNAME, CorruptEpisodeError, Episode, load_episode
+from sam2act_ms.data.demos import EPISODES_DIRNAME, CorruptEpisodeError, Episode, load_episode, map_nested
 from sam2act_ms.utils.io import write_json_atomic
 
 log = logging.getLogger(__name__)
@@ -99,7 +99,7 @@ def episode_transitions(episode: Episode, frames: np.ndarray, episode_id: int, t
     n = len(frames)
     full = lambda value: torch.full((n,), value, dtype=torch.int64)  # noqa: E731
     return TensorDict({
-        "obs": _map(obs, take),
+        "obs": map_nested(obs, take),
         "target_pos": torch.from_numpy(kf.tcp_pose[pos, :3]).float(),
         "target_quat": torch.from_numpy(kf.tcp_pose[pos, 3:]).float(),
         "gripper_open": torch.from_numpy(kf.gripper_open[pos].astype(bool)),
@@ -109,10 +109,6 @@ def episode_transitions(episode: Episode, frames: np.ndarray, episode_id: int, t
         "episode": full(episode_id), "task": full(task), "seed": full(episode.seed),
         "variation": full(int(episode.meta.get("variation", -1))), "instruction": full(instruction),
     }, batch_size=[n])
-
-
-def _map(tree: dict, fn) -> dict:
-    return {k: _map(v, fn) if isinstance(v, dict) else fn(v) for k, v in tree.items()}
 
 
 def _sources(task_dirs: Sequence[Path], max_episodes: int | None) -> list[dict]:
