@@ -2,13 +2,14 @@
 # Both bootstrap the machine first (Mesa lavapipe for SAPIEN, .venv with the project), idempotently.
 PY := .venv/bin/python
 export OMP_NUM_THREADS ?= 2
-DEMO_EPISODES ?= 8
+DEMO_EPISODES ?= 10
+DEMO_STAGE1_STEPS ?= 1200
+DEMO_STAGE2_STEPS ?= 300
 DEMO_WORKERS ?= 2
-DEMO_OUT ?= data/demos
-EVAL_EPISODES ?= 3
+EVAL_EPISODES ?= 9
 TASKS := ReopenDrawer-v1 PutBlockBack-v1 RearrangeBlock-v1
 
-.PHONY: setup test test-slow demo gallery bench clean
+.PHONY: setup test test-slow demo reproduce gallery bench clean
 
 setup:
 	@bash scripts/setup.sh
@@ -19,17 +20,23 @@ test: setup
 test-slow: setup
 	$(PY) -m pytest -q -m slow
 
-# The whole pipeline at CPU scale: demos -> stage 1 (SAM2Act) -> stage 2 (SAM2Act+) -> closed-loop evaluation of
-# both. Every step resumes where it stopped; rerunning skips what is done.
+# The project's result, short: ReopenDrawer only (10 demos, ~20 minutes of training), SAM2Act (stage 1) against
+# SAM2Act+ (stage 2) on 9 test episodes, open loop and closed loop. Every step resumes; rerunning skips what is done.
 demo: setup
-	@for t in $(TASKS); do \
-		$(PY) -m tasks.generate --task $$t --episodes $(DEMO_EPISODES) --out $(DEMO_OUT) --workers $(DEMO_WORKERS) || exit 1; \
-	done
+	REPRO_OUT=runs/demo REPRO_DATA=data/demo REPRO_TRAIN_EPISODES=$(DEMO_EPISODES) REPRO_VAL_EPISODES=3 \
+		REPRO_TEST_EPISODES=$(EVAL_EPISODES) REPRO_STAGE1_STEPS=$(DEMO_STAGE1_STEPS) \
+		REPRO_STAGE2_STEPS=$(DEMO_STAGE2_STEPS) REPRO_EVAL_EVERY=400 REPRO_WORKERS=$(DEMO_WORKERS) \
+		bash scripts/reproduce_task.sh ReopenDrawer-v1
+	$(PY) -m eval.memorybench --runs runs/demo --out runs/demo/memorybench
+
+# The published numbers (results/memorybench_cpu.{json,md}): every MemoryBench task at CPU scale, one after the
+# other (about an hour of training each on 2 cores). Resumable: each step skips what is done.
+reproduce: setup
+	@for t in $(TASKS); do bash scripts/reproduce_task.sh $$t || exit 1; done
+	$(PY) -m eval.memorybench --runs runs/memorybench --out results/memorybench_cpu
+
+gallery: setup
 	$(PY) -m tasks.task_gallery --out docs
-	$(PY) -m trainer.stage1 --config configs/train/stage1_cpu.yaml data.demos=$(DEMO_OUT)
-	$(PY) -m trainer.stage2 --config configs/train/stage2_cpu.yaml data.demos=$(DEMO_OUT)
-	$(PY) -m eval --checkpoint runs/stage1/checkpoints/last.pt --episodes $(EVAL_EPISODES) --out runs/eval/sam2act
-	$(PY) -m eval --checkpoint runs/stage2/checkpoints/last.pt --episodes $(EVAL_EPISODES) --out runs/eval/sam2act_plus
 
 bench: setup
 	$(PY) -m tasks.bench

@@ -10,28 +10,30 @@ camera at every keyframe step of the first episodes of each task.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import logging
 import sys
 from dataclasses import asdict
 from pathlib import Path
 
-import cv2
 import numpy as np
-import torch
 from tqdm import tqdm
 
-from eval.rollout import EpisodeResult, Rollout, load_trained_policy
+from sam2act_ms.data.seeds import TEST_SEED_START
+from sam2act_ms.utils.cli import (InputError, check_input_file, check_output_dir, input_errors, make_parser,
+                                  non_negative_int, positive_int)
 from sam2act_ms.utils.io import write_bytes_atomic, write_json_atomic
-from tasks.generate import TEST_SEED_START
-from tasks.perturbations.factors import NONE, SETTINGS
+
+# torch, cv2, ManiSkill and the models are imported where they are used, after the command line is parsed, so
+# that --help and bad arguments answer at once.
 
 log = logging.getLogger("eval")
 GALLERY_EPISODES = 2
 
 
 def setting_name(perturbation: list[str] | None) -> str:
+    from tasks.perturbations.factors import NONE
+
     return "+".join(perturbation) if perturbation else NONE
 
 
@@ -41,6 +43,8 @@ def episode_record_path(out: Path, task: str, seed: int) -> Path:
 
 def load_done(path: Path, checkpoint_id: dict) -> EpisodeResult | None:
     """A committed episode of the same checkpoint, else None (then it is run again)."""
+    from eval.rollout import EpisodeResult
+
     if not path.exists():
         return None
     try:
@@ -54,6 +58,8 @@ def load_done(path: Path, checkpoint_id: dict) -> EpisodeResult | None:
 
 def strip_picture(frames: list[np.ndarray], label: str, per_row: int = 13) -> np.ndarray:
     """Front-camera images of one episode in rows of ``per_row``, each numbered with its keyframe step."""
+    import cv2
+
     panels = []
     for i, frame in enumerate(frames):
         image = np.ascontiguousarray(frame[..., :3]).copy()
@@ -69,6 +75,8 @@ def strip_picture(frames: list[np.ndarray], label: str, per_row: int = 13) -> np
 
 
 def write_png(path: Path, rgb: np.ndarray) -> None:
+    import cv2
+
     ok, buf = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
     if not ok:
         raise RuntimeError(f"could not encode {path}")
@@ -105,6 +113,11 @@ def markdown_table(setting: str, summaries: dict[str, dict]) -> str:
 def evaluate(checkpoint: str, tasks: list[str] | None, episodes: int, seed_start: int, max_keyframes: int,
              perturbation: list[str] | None, out: str, device: str = "auto") -> dict:
     """Run (or resume) the evaluation -> the results dict (also ``<out>/<setting>/results.json``)."""
+    import torch
+
+    from eval.rollout import EpisodeResult, Rollout, load_trained_policy
+    from tasks.perturbations.factors import SETTINGS
+
     if episodes < 1 or max_keyframes < 1:
         raise ValueError(f"episodes and max_keyframes must be >= 1, got {episodes} and {max_keyframes}")
     if perturbation:
@@ -117,7 +130,7 @@ def evaluate(checkpoint: str, tasks: list[str] | None, episodes: int, seed_start
     data = info["data"]
     tasks = tasks or data.get("tasks")
     if not tasks:
-        raise ValueError(f"{checkpoint} does not record its tasks; pass --tasks")
+        raise InputError(f"{checkpoint} does not record its tasks; pass --tasks")
     setting = setting_name(perturbation)
     out_dir = Path(out) / setting
     checkpoint_id = {"path": str(Path(checkpoint).resolve()), "stage": info["stage"], "step": info["step"],
@@ -162,22 +175,60 @@ def evaluate(checkpoint: str, tasks: list[str] | None, episodes: int, seed_start
     return report
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m eval", description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+def build_parser():
+    parser = make_parser("eval", __doc__)
     parser.add_argument("--checkpoint", required=True, help="a trainer checkpoint (stage 1 or stage 2)")
-    parser.add_argument("--tasks", nargs="*", default=None, help="default: the tasks the checkpoint was trained on")
-    parser.add_argument("--episodes", type=int, default=25)
-    parser.add_argument("--seed-start", type=int, default=TEST_SEED_START)
-    parser.add_argument("--max-keyframes", type=int, default=25)
+    parser.add_argument("--tasks", nargs="*", default=None, metavar="TASK",
+                        help="tasks to evaluate (default: the tasks the checkpoint was trained on)")
+    parser.add_argument("--episodes", type=positive_int, default=25, help="test episodes per task")
+    parser.add_argument("--seed-start", type=non_negative_int, default=TEST_SEED_START,
+                        help="first test seed (demos use seeds from 0)")
+    parser.add_argument("--max-keyframes", type=positive_int, default=25,
+                        help="policy steps per episode before it counts as failed")
     parser.add_argument("--perturbation", nargs="*", default=None, metavar="FACTOR",
-                        help="Colosseum factor(s), e.g. light_color or all; results go to <out>/<setting>/")
-    parser.add_argument("--out", default="runs/eval")
-    parser.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
+                        help="Colosseum factor(s), e.g. light_color or all; results go to <out>/<setting>/ "
+                             "(default: none, the unperturbed scene)")
+    parser.add_argument("--out", default="runs/eval", help="output folder, one <setting>/ folder per perturbation")
+    parser.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"],
+                        help="where the policy runs (auto: cuda when available)")
+    return parser
+
+
+def check_arguments(args) -> None:
+    """Input checks before the checkpoint loads: perturbation and task names, the checkpoint file, ``--out``, the
+    device. Raises InputError."""
+    if args.perturbation:
+        from tasks.perturbations.factors import parse_factor_names
+
+        try:
+            parse_factor_names(args.perturbation)
+        except ValueError as e:
+            raise InputError(f"--perturbation: {e}") from e
+    if args.tasks:
+        from tasks.generate import check_task
+
+        for task in args.tasks:
+            try:
+                check_task(task)
+            except InputError as e:
+                raise InputError(f"--tasks: {e}") from e
+    check_input_file(args.checkpoint, "--checkpoint")
+    check_output_dir(args.out, "--out")
+    if args.device == "cuda":
+        import torch
+
+        if not torch.cuda.is_available():
+            raise InputError("--device cuda: no CUDA device is available; use auto or cpu")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
-    report = evaluate(args.checkpoint, args.tasks, args.episodes, args.seed_start, args.max_keyframes,
-                      args.perturbation, args.out, args.device)
+    with input_errors(parser):
+        check_arguments(args)
+        logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
+        report = evaluate(args.checkpoint, args.tasks, args.episodes, args.seed_start, args.max_keyframes,
+                          args.perturbation, args.out, args.device)
     print(markdown_table(report["setting"], report["tasks"]))
     return 0
 

@@ -18,16 +18,18 @@ A setting missing from a task's results means the factor does not apply there (n
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
+import numbers
+import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping
+from typing import Any, Mapping
 
-from tasks.perturbations.factors import FACTORS, NONE, SETTINGS
+from sam2act_ms.utils.cli import InputError, MissingInputError, input_errors, make_parser
 
-
+# The factor names come from tasks.perturbations.factors, imported where they are used: importing anything under
+# tasks/ registers the tasks with ManiSkill (seconds), which --help and a bad argument need not wait for.
 
 @dataclass(frozen=True)
 class FactorRow:
@@ -47,23 +49,27 @@ def success_rate(value) -> float:
     """A rate in [0, 1], or the fraction of true values of a {seed: success} mapping."""
     if isinstance(value, Mapping):
         if not value:
-            raise ValueError("an empty {seed: success} mapping has no success rate")
+            raise InputError("an empty {seed: success} mapping has no success rate")
         value = sum(bool(v) for v in value.values()) / len(value)
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise InputError(f"success rate {value!r} is not a number in [0, 1] or a {{seed: success}} mapping")
     rate = float(value)
     if not 0.0 <= rate <= 1.0:
-        raise ValueError(f"success rate {value!r} is outside [0, 1]")
+        raise InputError(f"success rate {value!r} is outside [0, 1]")
     return rate
 
 
 def colosseum_table(results: Mapping[str, Mapping[str, object]]) -> list[FactorRow]:
     """One row per setting present in ``results`` (in SETTINGS order): per-task success and change vs none."""
+    from tasks.perturbations.factors import NONE, SETTINGS
+
     rates = {task: {s: success_rate(v) for s, v in per_task.items()} for task, per_task in results.items()}
     for task, per_task in rates.items():
         unknown = sorted(set(per_task) - set(SETTINGS))
         if unknown:
-            raise ValueError(f"{task}: unknown setting(s) {unknown}; valid: {', '.join(SETTINGS)}")
+            raise InputError(f"{task}: unknown setting(s) {unknown}; valid: {', '.join(SETTINGS)}")
         if NONE not in per_task:
-            raise ValueError(f"{task} has no '{NONE}' result: relative changes need the baseline")
+            raise InputError(f"{task} has no '{NONE}' result: relative changes need the baseline")
     rows = []
     for setting in SETTINGS:
         success = {task: r[setting] for task, r in rates.items() if setting in r}
@@ -84,12 +90,16 @@ def colosseum_table(results: Mapping[str, Mapping[str, object]]) -> list[FactorR
 
 def overall_change_pct(rows: list[FactorRow]) -> float:
     """Mean of the 14 factors' average changes (factors with no defined average are skipped)."""
+    from tasks.perturbations.factors import FACTORS
+
     values = [r.mean_change_pct for r in rows if r.setting in FACTORS and not math.isnan(r.mean_change_pct)]
     return sum(values) / len(values) if values else math.nan
 
 
 def markdown(rows: list[FactorRow], tasks: list[str]) -> str:
     """Rows: settings; per task "success (change%)"; then the mean success and the mean change."""
+    from tasks.perturbations.factors import FACTORS, NONE
+
     def pct(value: float) -> str:
         return "n/a" if math.isnan(value) else f"{value:+.1f}%"
 
@@ -115,25 +125,49 @@ def collect_eval_results(root: str | Path) -> dict[str, dict[str, float]]:
     results: dict[str, dict[str, float]] = {}
     files = sorted(Path(root).glob("*/results.json"))
     if not files:
-        raise FileNotFoundError(f"no <setting>/results.json under {root}; run `python -m eval --out {root}` first")
+        raise MissingInputError(f"no <setting>/results.json under {root}; run `python -m eval --out {root}` first")
     for path in files:
-        report = json.loads(path.read_text())
-        for task, summary in report["tasks"].items():
-            results.setdefault(task, {})[report["setting"]] = summary["success_rate"]
+        report = _read_json(path)
+        try:
+            for task, summary in report["tasks"].items():
+                results.setdefault(task, {})[report["setting"]] = summary["success_rate"]
+        except (KeyError, TypeError, AttributeError) as e:
+            raise InputError(f"{path} is not a results.json of `python -m eval` (no {e})") from e
     return results
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def _read_json(path: Path) -> Any:
+    try:
+        return json.loads(path.read_text())
+    except UnicodeDecodeError as e:
+        raise InputError(f"{path} is not a JSON file (not text: {e.reason})") from e
+    except json.JSONDecodeError as e:
+        raise InputError(f"{path} is not valid JSON ({e})") from e
+
+
+def read_results(path: str | Path) -> dict[str, dict[str, Any]]:
+    """``{task: {setting: rate | {seed: success}}}`` from a JSON file or an ``eval --out`` folder."""
+    path = Path(path)
+    if path.is_dir():
+        return collect_eval_results(path)
+    if not path.is_file():
+        raise MissingInputError(f"{path}: no such file or folder")
+    results = _read_json(path)
+    if not isinstance(results, dict) or not results or not all(isinstance(v, dict) for v in results.values()):
+        raise InputError(f"{path} must hold a non-empty JSON object {{task: {{setting: rate | {{seed: success}}}}}}")
+    return results
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = make_parser("eval.colosseum", __doc__)
     parser.add_argument("results", help="JSON {task: {setting: rate | {seed: success}}}, or an eval --out folder")
     args = parser.parse_args(argv)
-    if Path(args.results).is_dir():
-        results = collect_eval_results(args.results)
-    else:
-        with open(args.results) as f:
-            results = json.load(f)
-    print(markdown(colosseum_table(results), list(results)))
+    with input_errors(parser):
+        results = read_results(args.results)
+        table = markdown(colosseum_table(results), list(results))
+    print(table)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

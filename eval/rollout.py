@@ -23,6 +23,7 @@ from sam2act_ms.models.policy import SAM2ActPolicy, build_policy
 from sam2act_ms.models.sam2act_plus import SAM2ActPlus, build_sam2act_plus, plus_config_from_dict
 from tasks.demonstrators.common import PlanningFailed, ScriptedArm
 from tasks.demos.render import ObservationRenderer
+from tasks.memorybench.base import balanced_variation
 from trainer.common import load_checkpoint
 
 Policy = SAM2ActPolicy | SAM2ActPlus
@@ -72,11 +73,17 @@ class Rollout:
         camera.set_state_dict(self.physics.unwrapped.get_state_dict())
         return camera.get_obs()
 
-    def run(self, policy: Policy, seed: int, max_keyframes: int, frames: list[np.ndarray] | None = None
-            ) -> EpisodeResult:
-        """One episode from ``reset(seed=seed)``; appends the front camera image of each step to ``frames``."""
+    def run(self, policy: Policy, seed: int, max_keyframes: int, frames: list[np.ndarray] | None = None,
+            variation: int | None = None) -> EpisodeResult:
+        """One episode from ``reset(seed=seed)`` in ``variation`` (default: ``balanced_variation(seed)``, so
+        consecutive seeds cover the variations evenly); appends the front camera image of each step to ``frames``."""
         start = time.perf_counter()
-        options = {"reconfigure": True}
+        options: dict[str, Any] = {"reconfigure": True}
+        num_variations = getattr(self.physics.unwrapped, "num_variations", None)
+        if variation is None and num_variations is not None:
+            variation = balanced_variation(seed, num_variations)
+        if variation is not None:
+            options["variation"] = int(variation)
         self.physics.reset(seed=seed, options=options)
         self.camera.env.reset(seed=seed, options=options)
         task = self.physics.unwrapped

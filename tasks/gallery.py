@@ -7,7 +7,7 @@ A factor that does not apply to the task gets a grey "n/a" cell.
 """
 from __future__ import annotations
 
-import argparse
+import sys
 from pathlib import Path
 
 import cv2
@@ -16,6 +16,7 @@ import numpy as np
 from tqdm import tqdm
 
 import tasks
+from sam2act_ms.utils.cli import check_output_file, input_errors, make_parser, non_negative_int, positive_int
 from sam2act_ms.utils.io import write_bytes_atomic
 from tasks.perturbations import SETTINGS, applicable_factors
 
@@ -57,20 +58,23 @@ def contact_sheet(images: dict[str, list[np.ndarray] | None], size: int, num_see
     return sheet
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--task", required=True, choices=list(tasks.TASKS))
-    parser.add_argument("--out", type=Path, required=True)
-    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
-    parser.add_argument("--size", type=int, default=192, help="pixels per front-camera image")
+def main(argv: list[str] | None = None) -> int:
+    parser = make_parser("tasks.gallery", __doc__)
+    parser.add_argument("--task", required=True, choices=list(tasks.TASKS), help="the task to show")
+    parser.add_argument("--out", type=Path, required=True, help="the PNG to write")
+    parser.add_argument("--seeds", type=non_negative_int, nargs="+", default=[0, 1], help="one column per seed")
+    parser.add_argument("--size", type=positive_int, default=192, help="pixels per front-camera image")
     args = parser.parse_args(argv)
+    with input_errors(parser):
+        check_output_file(args.out, "--out")  # before minutes of rendering
     sheet = contact_sheet(render_settings(args.task, args.seeds, args.size), args.size, len(args.seeds))
     ok, buffer = cv2.imencode(".png", cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_PNG_COMPRESSION, 9])
     if not ok:
         raise RuntimeError("could not encode the contact sheet as PNG")
     write_bytes_atomic(args.out, buffer.tobytes())
     print(f"wrote {args.out}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

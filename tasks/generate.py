@@ -49,13 +49,15 @@ from sam2act_ms.data.demos import (
     write_failure,
 )
 from sam2act_ms.data.mcap_episode import write_episode_mcap
+from sam2act_ms.utils.cli import InputError, check_output_dir, input_errors, make_parser
 from sam2act_ms.utils.io import write_json_atomic
 from tasks.demos.recorder import DemoRecorder
 from tasks.demos.registry import get_demonstrator, registered_demonstrators
 from tasks.demos.render import ObservationRenderer
+from tasks.memorybench.base import balanced_variation
 
-TRAIN_SEED_START = 0
-TEST_SEED_START = 1_000_000
+from sam2act_ms.data.seeds import TEST_SEED_START, TRAIN_SEED_START  # also importable from here
+
 DEFAULT_OBS_EVERY = 10
 
 
@@ -71,7 +73,7 @@ class GenerateConfig:
     image_size: int | None = None
     """camera width = height in pixels; None keeps the task's default (128)."""
     variation: int | None = None
-    """force this variation on every seed; None lets the env draw it from the seed."""
+    """force this variation on every seed; None cycles them (``balanced_variation``: seed % variations)."""
     perturbation: tuple[str, ...] | None = None
     """Colosseum factor names applied to both the demo env and the camera env (None: unperturbed)."""
     retry_failed: bool = False
@@ -97,12 +99,12 @@ class GenerateConfig:
 
 
 def check_task(task: str, variation: int | None = None) -> None:
-    """Raise ValueError unless ``task`` is a ManiSkill env id with a registered demonstrator (and
+    """Raise InputError (a ValueError) unless ``task`` is a ManiSkill env id with a registered demonstrator (and
     ``variation``, if given, one of its variations)."""
     known = registered_demonstrators()
     if task not in known:
         registered = "registered with ManiSkill but has no demonstrator" if task in REGISTERED_ENVS else "unknown"
-        raise ValueError(f"task {task!r} is {registered}; registered tasks: {known}")
+        raise InputError(f"task {task!r} is {registered}; registered tasks: {known}")
     if task not in REGISTERED_ENVS:
         raise ValueError(f"task {task!r} has a demonstrator but no ManiSkill env; did `import tasks` register it?")
     if variation is not None:
@@ -110,9 +112,21 @@ def check_task(task: str, variation: int | None = None) -> None:
         count = getattr(env.unwrapped, "num_variations", None)
         env.close()
         if count is None:
-            raise ValueError(f"task {task!r} has no variations; leave --variation out")
+            raise InputError(f"task {task!r} has no variations; leave --variation out")
         if not 0 <= variation < count:
-            raise ValueError(f"variation {variation} out of range for {task}: allowed 0..{count - 1}")
+            raise InputError(f"variation {variation} out of range for {task}: allowed 0..{count - 1}")
+
+
+def _failure_reason(recorder: DemoRecorder) -> str:
+    """Why a demonstrator returned False: the planner's message and the step, or the subgoals it reached."""
+    if recorder.failure is not None:
+        step, message = recorder.failure
+        return f"planning failed at step {step}: {message}"
+    if not recorder.has_record:
+        return "demonstrator returned False before resetting the env"
+    flags = {k: bool(v[0]) for k, v in recorder.unwrapped.evaluate().items()
+             if isinstance(v, torch.Tensor) and v.dtype == torch.bool}
+    return f"demonstrator returned False after {recorder.num_steps} steps; end flags {flags}"
 
 
 class EpisodeGenerator:
@@ -150,9 +164,13 @@ class EpisodeGenerator:
         np.random.seed(seed % 2**32)  # helpers such as trimesh point sampling use the global RNG
         demonstrator = get_demonstrator(self.config.task)
         recorder.clear()
+        base = recorder.unwrapped
+        variation = self.config.variation
+        if variation is None and hasattr(base, "num_variations"):
+            variation = balanced_variation(seed, base.num_variations)
         try:
-            solved = bool(demonstrator(recorder, seed, self.config.variation))
-            reason = "" if solved else "demonstrator returned False"
+            solved = bool(demonstrator(recorder, seed, variation))
+            reason = "" if solved else _failure_reason(recorder)
         except Exception as e:  # a crash on one seed is that seed's failure, reported, not the run's end
             solved, reason = False, f"demonstrator raised {type(e).__name__}: {e}"
             print(f"[tasks.generate] seed {seed}: {reason}\n{traceback.format_exc()}", file=sys.stderr)
@@ -161,11 +179,11 @@ class EpisodeGenerator:
             solved, reason = False, "demonstrator returned True but the env's final success flag is False"
         if solved and traj is not None and traj.num_steps == 0:
             solved, reason = False, "demonstrator took no steps"
-        base = recorder.unwrapped
-        variation = self.config.variation
         if traj is not None and "variation" in traj.info:
             variation = int(traj.info["variation"][-1])
         meta = {"variation": variation, "instruction": getattr(base, "instruction", None)}
+        if hasattr(base, "variation_anchors"):
+            meta["variation_anchors"] = base.variation_anchors()[0].cpu().numpy().round(5).tolist()
         if not solved:
             write_failure(self.task_dir, seed, reason, {**meta, "num_steps": traj.num_steps if traj else 0})
             return {"seed": seed, "status": "failed", "reason": reason, "seconds": time.perf_counter() - start}
@@ -318,21 +336,23 @@ def generate(config: GenerateConfig, generator: EpisodeGenerator | None = None) 
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m tasks.generate", description=__doc__.split("\n\n")[0])
+    parser = make_parser("tasks.generate", __doc__)
     parser.add_argument("--task", required=True, help="ManiSkill env id with a registered demonstrator")
-    parser.add_argument("--episodes", type=int, default=100)
-    parser.add_argument("--out", default="data/demos")
+    parser.add_argument("--episodes", type=int, default=100, help="seeds to run, from --seed-start")
+    parser.add_argument("--out", default="data/demos", help="demos root: episodes go to <out>/<task>/episodes/")
     parser.add_argument("--seed-start", type=int, default=TRAIN_SEED_START,
                         help=f"first seed (train: {TRAIN_SEED_START}, test: {TEST_SEED_START})")
-    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--workers", type=int, default=1, help="processes generating seeds in parallel")
     parser.add_argument("--mcap", action="store_true", help="also write one Foxglove MCAP per episode")
     parser.add_argument("--obs-every", type=int, default=DEFAULT_OBS_EVERY,
                         help="render every N-th state besides the keyframes")
-    parser.add_argument("--image-size", type=int, default=None, help="camera resolution (square); task default")
-    parser.add_argument("--variation", type=int, default=None, help="force one variation on every seed")
+    parser.add_argument("--image-size", type=int, default=None,
+                        help="camera resolution in pixels, square (default: the task's, 128)")
+    parser.add_argument("--variation", type=int, default=None,
+                        help="force one variation on every seed (default: cycle them, seed %% variations)")
     parser.add_argument("--perturbation", nargs="+", default=None, metavar="FACTOR",
                         help="Colosseum factor(s) applied to the demos and their observations (e.g. light_color, all); "
-                             "use a separate --out per setting")
+                             "use a separate --out per setting (default: none, unperturbed)")
     parser.add_argument("--retry-failed", action="store_true", help="run seeds recorded as failed again")
     return parser
 
@@ -343,13 +363,15 @@ def main(argv: list[str] | None = None) -> int:
     config = GenerateConfig(**{f.name: getattr(args, f.name) for f in dataclasses.fields(GenerateConfig)})
     if config.perturbation is not None:
         config.perturbation = tuple(config.perturbation)
-    try:
-        config.validate()
-        check_task(config.task, config.variation)
-        if config.perturbation is not None:
-            gym.make(config.task, obs_mode="none", render_backend="none", **config.env_kwargs()).close()
-    except ValueError as e:
-        parser.error(str(e))
+    with input_errors(parser):
+        try:  # the config's own checks, then the task's; an unknown or inapplicable factor is gym.make's ValueError
+            config.validate()
+            check_task(config.task, config.variation)
+            if config.perturbation is not None:
+                gym.make(config.task, obs_mode="none", render_backend="none", **config.env_kwargs()).close()
+        except ValueError as e:
+            raise InputError(str(e)) from e
+        check_output_dir(config.out, "--out")
     summary = generate(config)
     print(
         f"{config.task}: {summary['episodes_succeeded']}/{summary['episodes_requested']} succeeded "

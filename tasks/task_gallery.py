@@ -5,7 +5,7 @@ scripted demonstration, side by side.
 """
 from __future__ import annotations
 
-import argparse
+import sys
 from pathlib import Path
 
 import cv2
@@ -14,6 +14,7 @@ import numpy as np
 from tqdm import tqdm
 
 import tasks
+from sam2act_ms.utils.cli import check_output_dir, input_errors, make_parser, non_negative_int
 from sam2act_ms.utils.io import atomic_path
 from tasks.demos.registry import get_demonstrator
 from tasks.memorybench.base import CueStateCapture
@@ -41,12 +42,15 @@ def render_task_strip(env_id: str, seed: int = 0, size: int = 384) -> np.ndarray
     return np.concatenate(panels, axis=1)
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--out", type=Path, default=Path("docs"))
-    parser.add_argument("--task", nargs="*", default=list(tasks.TASKS), choices=list(tasks.TASKS))
-    parser.add_argument("--seed", type=int, default=0)
+def main(argv: list[str] | None = None) -> int:
+    parser = make_parser("tasks.task_gallery", __doc__)
+    parser.add_argument("--out", type=Path, default=Path("docs"), help="folder for the task_<name>.png pictures")
+    parser.add_argument("--task", nargs="*", default=list(tasks.TASKS), choices=list(tasks.TASKS),
+                        help="tasks to picture")
+    parser.add_argument("--seed", type=non_negative_int, default=0, help="the demonstration's seed")
     args = parser.parse_args(argv)
+    with input_errors(parser):
+        check_output_dir(args.out, "--out")  # before the demonstrations run
     for env_id in tqdm(args.task, desc="task gallery"):
         strip = render_task_strip(env_id, args.seed)
         path = args.out / f"task_{env_id.split('-')[0].lower()}.png"
@@ -54,7 +58,8 @@ def main(argv: list[str] | None = None) -> None:
             ok, buf = cv2.imencode(".png", cv2.cvtColor(strip, cv2.COLOR_RGB2BGR))
             tmp.write_bytes(buf.tobytes())
         print(f"wrote {path}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

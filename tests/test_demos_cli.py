@@ -46,6 +46,8 @@ def failing_demonstrator():
             env.step(np.zeros(env.action_space.shape))
         if seed % 2:
             raise RuntimeError("planner exploded")
+        if seed == 2:
+            env.note_failure("no plan to pose p=[0.1 0.2 0.3]")  # what ScriptedArm.failed reports
         return False
 
     registry.register_demonstrator(FAILING_TASK)(demonstrate)
@@ -54,11 +56,14 @@ def failing_demonstrator():
 
 
 def test_failed_demos_are_reported_and_not_kept(tmp_path, failing_demonstrator):
-    config = GenerateConfig(task=FAILING_TASK, episodes=2, out=str(tmp_path))
+    config = GenerateConfig(task=FAILING_TASK, episodes=3, out=str(tmp_path))
     summary = generate(config)
     assert summary["episodes_succeeded"] == 0 and summary["success_rate"] == 0.0
     reasons = {f["seed"]: f["reason"] for f in summary["failures"]}
-    assert reasons == {0: "demonstrator returned False", 1: "demonstrator raised RuntimeError: planner exploded"}
+    assert reasons[0].startswith("demonstrator returned False after 3 steps; end flags {")
+    assert "'success': False" in reasons[0]
+    assert reasons[1] == "demonstrator raised RuntimeError: planner exploded"
+    assert reasons[2] == "planning failed at step 3: no plan to pose p=[0.1 0.2 0.3]"
     task_dir = tmp_path / FAILING_TASK
     assert json.loads((task_dir / "summary.json").read_text())["failures"] == summary["failures"]
     for seed in (0, 1):

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from sam2act_ms.data.demos import Keyframes, Trajectory
-from sam2act_ms.data.keyframes import KeyframeConfig, extract_keyframes, keyframe_ignore_collision
+from sam2act_ms.data.keyframes import KeyframeConfig, extract_keyframes, motion_flags, settle_gripper_keyframes
 
 FREQ = 20.0
 
@@ -122,11 +122,32 @@ def test_a_release_followed_by_waiting_until_the_end_is_one_keyframe():
     assert _keyframes(speed, regrasp) == [5, 9]  # the re-close is carried by the last state (closed)
 
 
-def test_ignore_collision_is_read_from_the_frame_before_the_keyframe():
-    flags = np.array([False, False, True, True, False])  # one per action; action t leads to state t + 1
-    assert keyframe_ignore_collision(np.array([2, 4, 5]), flags).tolist() == [False, True, False]
-    with pytest.raises(ValueError, match="keyframes must lie in 1..5"):
-        keyframe_ignore_collision(np.array([0, 3]), flags)
+def _arm_targets(speed: np.ndarray) -> np.ndarray:
+    """(T, 7) pd_joint_pos targets of a demo whose arm moves at ``speed``: action t's target is state t+1's pose
+    (constant while the arm holds, e.g. during a gripper action)."""
+    return np.outer(np.cumsum(speed)[1:], np.ones(7))
+
+
+def test_a_gripper_keyframe_is_the_state_after_the_gripper_has_acted():
+    speed, gripper, expected, _ = _synthetic_demo()
+    close_at = expected[1]
+    settled = settle_gripper_keyframes(np.array(expected), gripper, _arm_targets(speed)).tolist()
+    # The arm holds for the 6 gripper actions close_at-1 .. close_at+4; the carry starts from state close_at+5.
+    assert settled == [expected[0], close_at + 5, expected[2]]
+    # A hold that runs into the next keyframe merges the toggle into it (a release at the end of a demo).
+    end = len(speed) - 1
+    assert settle_gripper_keyframes(np.array([close_at, end]), gripper, np.zeros((end, 7))).tolist() == [end]
+
+
+def test_a_keyframe_takes_the_flag_of_the_motion_that_reaches_it():
+    # actions 0-4 move the arm (flag True: a grasp approach), 5-10 close the gripper holding a target just off the
+    # last one (the measured pose), 11-14 move again (flag False).
+    targets = np.r_[np.arange(1, 6), [5.001] * 6, np.arange(7, 11)][:, None] * np.ones((1, 7))
+    gripper = np.array([True] * 6 + [False] * 10)  # action 5 closes (state 6 onwards)
+    flags = np.array([True] * 5 + [False] * 10)
+    assert motion_flags(np.array([5, 11, 15]), flags, targets, gripper).tolist() == [True, True, False]
+    with pytest.raises(ValueError, match="keyframes must lie in 1..15"):
+        motion_flags(np.array([0, 3]), flags, targets, gripper)
 
 
 def test_bad_shapes_and_frequency_are_rejected():
@@ -148,18 +169,23 @@ def test_keyframe_labels_point_at_the_next_keyframe():
     tcp[:, 0] = np.arange(num_states)  # x encodes the state index
     tcp[:, 3] = 1.0
     ignore = np.zeros(num_states - 1, dtype=bool)
-    ignore[expected[1] - 1] = True  # the descent's last action
+    ignore[expected[0] + 3:expected[1]] = True  # the descent (and the holds before the gripper closes)
+    memory = np.zeros(num_states - 1, dtype=bool)
+    memory[expected[1] + 5:] = True  # the carry goes somewhere that depends on the variation
+    actions = np.c_[_arm_targets(speed), np.where(gripper[1:], 1.0, -1.0)].astype(np.float32)
     traj = Trajectory(
         env_id="Synthetic-v0", reset_kwargs={"seed": 0, "options": {}}, control_mode="pd_joint_pos",
-        control_freq=FREQ, actions=np.zeros((num_states - 1, 8), np.float32), env_states={},
-        qpos=qpos, qvel=qvel, tcp_pose=tcp, gripper_open=gripper, ignore_collision=ignore,
+        control_freq=FREQ, actions=actions, env_states={},
+        qpos=qpos, qvel=qvel, tcp_pose=tcp, gripper_open=gripper, ignore_collision=ignore, memory_decision=memory,
         terminated=np.zeros(num_states - 1, bool), truncated=np.zeros(num_states - 1, bool),
     )
     kf = Keyframes.from_trajectory(traj)
+    expected = [expected[0], expected[1] + 5, expected[2]]  # the toggle settles after the gripper's 6 actions
     assert kf.index.tolist() == expected
     assert kf.tcp_pose[:, 0].tolist() == expected
     assert kf.target_pose[:, 0].tolist() == expected[1:] + expected[-1:]
     assert kf.ignore_collision.tolist() == [False, True, False]
     assert kf.target_ignore_collision.tolist() == [True, False, False]
+    assert kf.memory_decision.tolist() == [False, False, True]
     assert kf.gripper_open.tolist() == [True, False, False]
     assert kf.target_gripper_open.tolist() == [False, False, False]

@@ -5,12 +5,15 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
 import eval.__main__ as eval_cli
 from eval.rollout import Rollout, load_trained_policy
 from sam2act_ms.data.demos import iter_episodes
+from sam2act_ms.models.config import ProprioConfig
+from sam2act_ms.models.policy import make_proprio
 from sam2act_ms.models.sam2act_plus import SAM2ActPlus
 from trainer import stage1
 from trainer.common import DataConfig, OptimConfig, RunConfig
@@ -24,6 +27,7 @@ class DemoKeyframes:
     def __init__(self, episode):
         self.kf = episode.keyframes
         self.resets = 0
+        self.fingers: list[np.ndarray] = []  # what the policy's proprio is made from, at each step
 
     def reset(self) -> None:
         self.k = 0
@@ -33,6 +37,7 @@ class DemoKeyframes:
         assert obs["sensor_data"]["front"]["rgb"].shape == (1, 64, 64, 3)  # rendered at the demos' size
         k = min(self.k, len(self.kf) - 1)
         self.k += 1
+        self.fingers.append(obs["agent"]["qpos"][0, 7:9].cpu().numpy())
         pose = torch.from_numpy(self.kf.tcp_pose[k:k + 1])
         return (pose[:, :3], pose[:, 3:], torch.tensor([bool(self.kf.gripper_open[k])]),
                 torch.tensor([bool(self.kf.ignore_collision[k])]))
@@ -50,6 +55,14 @@ def test_demo_keyframes_executed_closed_loop_solve_the_task(memorybench_demos, t
     assert result.keyframes == len(episode.keyframes) and oracle.resets == 1
     assert result.variation == episode.meta["variation"]
     assert len(frames) == result.keyframes + 1
+    # The executor observes after the gripper has acted; training saw the chain states (state 0, then every
+    # keyframe but the last): the fingers, hence the proprio, must be the same there.
+    chain = np.r_[0, episode.keyframes.index[:-1]]
+    trained = episode.trajectory.qpos[chain, 7:9]
+    executed = np.stack(oracle.fingers)
+    np.testing.assert_allclose(executed, trained, atol=0.003)
+    open_now = lambda fingers: make_proprio(torch.as_tensor(fingers), 0, ProprioConfig())[:, 0]  # noqa: E731
+    assert torch.equal(open_now(executed), open_now(trained))
 
 
 def test_a_policy_that_stays_put_fails(memorybench_demos):
@@ -124,10 +137,11 @@ def test_stage2_checkpoint_loads_as_sam2act_plus_and_bad_input_is_named(checkpoi
     policy, info = load_trained_policy(str(run_dir / "checkpoints/last.pt"), torch.device("cpu"))
     assert isinstance(policy, SAM2ActPlus) and info["stage"] == "stage2" and not policy.training
     assert info["data"]["image_size"] == 64 and info["data"]["tasks"] == ["ReopenDrawer-v1"]
+    # the library's own checks (the command line's one-line errors: tests/test_cli_errors.py)
     with pytest.raises(ValueError, match="unknown perturbation\\(s\\) \\['fog'\\]"):
-        eval_cli.main(["--checkpoint", str(checkpoint), "--perturbation", "fog", "--out", str(tmp_path)])
+        eval_cli.evaluate(str(checkpoint), None, 1, 1_000_000, 1, ["fog"], str(tmp_path))
     with pytest.raises(FileNotFoundError, match="checkpoint not found"):
-        eval_cli.main(["--checkpoint", str(tmp_path / "nope.pt"), "--out", str(tmp_path)])
+        eval_cli.evaluate(str(tmp_path / "nope.pt"), None, 1, 1_000_000, 1, None, str(tmp_path))
 
 
 def test_an_empty_plan_leaves_the_arm_where_it_is(monkeypatch):

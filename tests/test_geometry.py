@@ -399,6 +399,32 @@ def test_augmentation_moves_cloud_and_target_together():
     assert (new_quat[:, 0] >= 0).all()
 
 
+def test_a_window_shares_one_augmentation():
+    """Stage 2: the steps of a window move by one rigid motion, so the scenes in its memory stay aligned."""
+    window, windows = 4, 8
+    gen = _generator(11)
+    scene = torch.rand(windows, 1, 50, 3, generator=gen) - 0.5
+    points = scene.expand(-1, window, -1, -1).reshape(windows * window, 50, 3)  # one static scene per window
+    target_pos = (torch.rand(windows * window, 3, generator=gen) - 0.5) * 0.6  # a different target per step
+    target_quat = torch.tensor([[1.0, 0.0, 0.0, 0.0]]).expand(windows * window, 4)
+    valid = torch.ones(points.shape[:2], dtype=torch.bool)
+    moved, new_pos, new_quat = se3_augment(points, valid, target_pos, target_quat, generator=_generator(12),
+                                           group_size=window)
+    moved = moved.view(windows, window, 50, 3)
+    assert torch.allclose(moved, moved[:, :1].expand_as(moved), atol=1e-6)  # the same scene at every step
+    offsets = (new_pos.view(windows, window, 3)[:, :, None] - moved[:, :, :1]).norm(dim=-1)
+    assert torch.allclose(offsets, (target_pos.view(windows, window, 3)[:, :, None]
+                                    - scene.expand(-1, window, -1, -1)[:, :, :1]).norm(dim=-1), atol=1e-5)
+    assert torch.allclose(new_quat.view(windows, window, 4), new_quat.view(windows, window, 4)[:, :1], atol=1e-6)
+    lo, hi = DEFAULT_BOUNDS.tensors(new_pos)
+    assert ((new_pos >= lo - 1e-6) & (new_pos <= hi + 1e-6)).all()
+    # Per step (group_size=1) the steps of a window move differently: what the per-window draw prevents.
+    per_step = se3_augment(points, valid, target_pos, target_quat, generator=_generator(12))[0].view_as(moved)
+    assert not torch.allclose(per_step, per_step[:, :1].expand_as(per_step), atol=1e-3)
+    with pytest.raises(ValueError, match="group_size=3 must be >= 1 and divide the batch size 32"):
+        se3_augment(points, valid, target_pos, target_quat, group_size=3)
+
+
 def test_augmentation_with_zero_ranges_is_the_identity():
     points = torch.rand(2, 10, 3, generator=_generator(9)) - 0.5
     pos = torch.zeros(2, 3)

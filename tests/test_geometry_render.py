@@ -31,7 +31,7 @@ def drawer_state():
     the simulator's own world position of every pixel (1, H*W, 3) from the camera's position texture."""
     env = gym.make("ReopenDrawer-v1", obs_mode="rgb+depth", render_backend="cpu")
     try:
-        obs, _ = env.reset(seed=0)
+        obs, _ = env.reset(seed=0, options={"variation": 0})  # the bottom drawer open
         task = env.unwrapped
         handle = task.handle_position(int(task.variation[0]))
         true_points = []

@@ -93,6 +93,26 @@ def test_sampling_is_reproducible_per_generator_seed(replay):
     assert draws(3) != draws(4)
 
 
+def test_batches_hold_the_configured_chain_share_with_tasks_drawn_uniformly(replay):
+    """Evaluation observes keyframe states only: chains get ``chain_fraction`` of each task's draws, and the two
+    tasks (2 ReopenDrawer episodes, 1 PutBlockBack) are drawn equally often."""
+    in_chain = torch.arange(len(replay)) < replay.record["num_chain"]
+    stored = in_chain.float().mean().item()
+    sample = replay.transition_buffer(8000, torch.Generator().manual_seed(0), chain_fraction=0.75).sample()
+    index = sample["index"]
+    assert abs(in_chain[index].float().mean().item() - 0.75) < 0.02, stored
+    assert abs((sample["task"] == 0).float().mean().item() - 0.5) < 0.02
+    for task in (0, 1):
+        of_task = sample["task"] == task
+        assert abs(in_chain[index[of_task]].float().mean().item() - 0.75) < 0.03
+    plain = replay.transition_buffer(8000, torch.Generator().manual_seed(0), chain_fraction=None,
+                                     task_uniform=False).sample()
+    assert abs(in_chain[plain["index"]].float().mean().item() - stored) < 0.02  # as stored: chains a minority
+    assert stored < 0.5
+    with pytest.raises(ValueError, match="chain_fraction must be in"):
+        replay.transition_weights(chain_fraction=1.5)
+
+
 def test_build_reuses_a_matching_replay_and_rebuilds_otherwise(memorybench_demos, tmp_path):
     out = tmp_path / "replay"
     dirs = [memorybench_demos / "ReopenDrawer-v1"]
@@ -124,7 +144,7 @@ def test_bad_settings_are_named(memorybench_demos, tmp_path, replay):
                      progress=False)
     with pytest.raises(FileNotFoundError, match="no episodes/ folder"):
         build_replay([tmp_path / "nothing"], tmp_path / "r", CAMERAS, progress=False)
-    with pytest.raises(ValueError, match="window=99 must be in 1..13"):
+    with pytest.raises(ValueError, match=r"window=99 must be in 1\.\.\d+ "):
         replay.window_buffer(99, 1, torch.Generator())
     assert not any(p.name.startswith(".r.partial") for p in tmp_path.iterdir())
     shutil.rmtree(tmp_path / "r", ignore_errors=True)

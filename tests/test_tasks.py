@@ -8,10 +8,11 @@ import pytest
 import torch
 
 import tasks
+from sam2act_ms.data.demos import Keyframes, map_nested
+from tasks.demos.recorder import DemoRecorder
 from tasks.demonstrators.common import REST_QPOS
 from tasks.demos.registry import get_demonstrator
-from tasks.memorybench import CAMERA_NAMES, MEMORYBENCH_TASKS
-from tasks.memorybench.base import CueStateCapture
+from tasks.memorybench import CAMERA_NAMES, MEMORYBENCH_TASKS, balanced_variation
 
 NUM_VARIATIONS = {"ReopenDrawer-v1": 3, "PutBlockBack-v1": 4, "RearrangeBlock-v1": 2}
 ANSWER_WORDS = ("bottom", "middle", "top", "red", "green", "blue", "yellow", "left", "right", "first", "second")
@@ -45,6 +46,21 @@ def test_variations_count_choice_and_info(state_env):
     assert drawn == set(range(u.num_variations)), "seeds should reach every variation"
     first = int(env.reset(seed=11)[1]["variation"][0])
     assert int(env.reset(seed=11)[1]["variation"][0]) == first
+
+
+def test_consecutive_seeds_cover_the_variations_evenly(state_env):
+    """30 consecutive test seeds: tasks.generate / eval cycle the variations exactly; a plain reset(seed) draws them
+    from a seed-keyed generator, not from the episode RNG's correlated first draw (1,000,000-1,000,009 gave
+    ReopenDrawer variation 2 nine times)."""
+    env_id, env = state_env
+    v = NUM_VARIATIONS[env_id]
+    seeds = range(1_000_000, 1_000_030)
+    cycled = np.bincount([balanced_variation(s, v) for s in seeds], minlength=v)
+    assert cycled.max() - cycled.min() <= 1 and cycled.sum() == 30  # 10 each of 3, 8/8/7/7 of 4, 15 each of 2
+    drawn = np.bincount([int(env.reset(seed=s)[1]["variation"][0]) for s in seeds], minlength=v)
+    assert drawn.min() >= 30 / v / 2, drawn  # well mixed: no variation starved (binomial, not exact)
+    first_ten = np.bincount([int(env.reset(seed=s)[1]["variation"][0]) for s in seeds[:10]], minlength=v)
+    assert first_ten.max() <= 7, first_ten
 
 
 @pytest.mark.parametrize("bad", [-1, 99, 1.5])
@@ -127,6 +143,53 @@ def test_demonstrator_solves_two_seeds(env_id):
     env.close()
 
 
+CUE_SEEDS = (7, 31, 2024, 5150, 424242)  # 5150 and 424242 flipped the wrist at the press before the fix
+
+
+@pytest.fixture(scope="module", params=MEMORYBENCH_TASKS)
+def cue_demos(request):
+    """Every variation of each of CUE_SEEDS, demonstrated and recorded -> (env_id, {seed: [(trajectory,
+    keyframes) per variation]})."""
+    env_id = request.param
+    env = DemoRecorder(gym.make(env_id, obs_mode="state_dict", render_backend="none", control_mode="pd_joint_pos"))
+    solve = get_demonstrator(env_id)
+    demos = {}
+    for seed in CUE_SEEDS:
+        demos[seed] = []
+        for k in range(NUM_VARIATIONS[env_id]):
+            assert solve(env, seed, k), (env_id, seed, k)
+            traj = env.trajectory()
+            demos[seed].append((traj, Keyframes.from_trajectory(traj)))
+    env.close()
+    return env_id, demos
+
+
+def _undecided_keyframes(traj, kf) -> np.ndarray:
+    """Positions in ``kf`` of the observations after the cue from which the policy has not yet gone anywhere
+    that depends on the variation: the first keyframe where the button press has latched, up to the one the
+    first memory decision is predicted from."""
+    cue = int(np.argmax(traj.info["button_pressed"][kf.index]))
+    first_decision = int(np.argmax(kf.memory_decision))
+    assert traj.info["button_pressed"][kf.index[cue]] and kf.memory_decision[first_decision]
+    assert first_decision > cue, "the memory decisions come after the cue"
+    return np.arange(cue, first_decision)
+
+
+def test_the_robot_at_the_cue_is_the_same_in_every_variation(cue_demos):
+    """A memoryless policy sees the arm in every camera and reads its proprio: from the cue until the memory
+    decision neither may depend on the variation (joints within 0.05 rad, the same keyframe count = proprio time)."""
+    env_id, demos = cue_demos
+    for seed, runs in demos.items():
+        undecided = [_undecided_keyframes(traj, kf) for traj, kf in runs]
+        assert all(np.array_equal(u, undecided[0]) for u in undecided), (seed, undecided)
+        for pos in undecided[0]:
+            qpos = np.stack([traj.qpos[kf.index[pos]] for traj, kf in runs])
+            spread = np.ptp(qpos, axis=0)
+            assert spread[:7].max() < 0.05 and spread[7:].max() < 0.005, (env_id, seed, pos, spread.round(3))
+    if env_id != "RearrangeBlock-v1":  # there the cue observation is the one the decision is made from
+        assert all(len(_undecided_keyframes(*runs[0])) >= 2 for runs in demos.values())
+
+
 def _scene_signature(env_id: str, u) -> np.ndarray:
     """What the scene looks like apart from the robot: drawer openings, or block positions (order-free)."""
     if env_id == "ReopenDrawer-v1":
@@ -138,45 +201,42 @@ def _scene_signature(env_id: str, u) -> np.ndarray:
 
 
 def _render_static_cameras(render_env, state: dict) -> np.ndarray:
-    """RGB of the four static cameras for ``state``, with the robot moved to the same rest pose."""
+    """RGB of the four static cameras for ``state``, with the robot moved to the same rest pose (the robot itself
+    is compared joint by joint in the test above)."""
     u = render_env.unwrapped
-    u.set_state_dict(state)
+    u.set_state_dict(map_nested(state, torch.from_numpy))
     u.agent.robot.set_qpos(torch.as_tensor(np.r_[REST_QPOS, 0.04, 0.04], dtype=torch.float32)[None])
     obs = u.get_obs()
     return np.stack([obs["sensor_data"][c]["rgb"][0].numpy() for c in CAMERA_NAMES if c != "wrist"]).astype(float)
 
 
 @pytest.mark.render
-@pytest.mark.parametrize("env_id", MEMORYBENCH_TASKS)
-def test_variations_look_identical_after_the_button_and_differ_before(env_id):
-    """The non-Markov property: observations after the cue carry no trace of the variation."""
-    env = CueStateCapture(make_state_env(env_id))
-    solve = get_demonstrator(env_id)
-    before, after, signatures_before, signatures_after = [], [], [], []
-    for k in range(NUM_VARIATIONS[env_id]):
-        assert solve(env, 7, k)
-        u = env.unwrapped
-        for state, signatures, store in ((env.states["start"], signatures_before, before),
-                                              (env.states["press"], signatures_after, after)):
-            u.set_state_dict(state)
-            signatures.append(_scene_signature(env_id, u))
-            store.append(state)
-    env.close()
-
-    spread_before = np.ptp(np.stack(signatures_before), axis=0).max()
-    spread_after = np.ptp(np.stack(signatures_after), axis=0).max()
-    assert spread_before > 0.1, "variations should differ before the cue"
-    assert spread_after < 0.012, f"scene state after the cue still differs by {spread_after:.4f} m"
-
+def test_variations_look_identical_after_the_cue_and_differ_before(cue_demos):
+    """The non-Markov property: from the cue until the memory decision the scene state and its renders carry no
+    trace of the variation; at the start they do."""
+    env_id, demos = cue_demos
     render_env = gym.make(env_id, obs_mode="rgb+depth", render_backend="cpu", control_mode="pd_joint_pos")
-    render_env.reset(seed=7, options={"variation": 0})
-    images_before = [_render_static_cameras(render_env, s) for s in before]
-    images_after = [_render_static_cameras(render_env, s) for s in after]
+    for seed, runs in demos.items():
+        render_env.reset(**runs[0][0].reset_kwargs)
+        u = render_env.unwrapped
+        starts = [traj.state(0) for traj, _ in runs]
+        cues = [traj.state(int(kf.index[_undecided_keyframes(traj, kf)[-1]])) for traj, kf in runs]
+        spread = {}
+        for when, states in (("start", starts), ("cue", cues)):
+            signatures = []
+            for state in states:
+                u.set_state_dict(map_nested(state, torch.from_numpy))
+                signatures.append(_scene_signature(env_id, u))
+            spread[when] = np.ptp(np.stack(signatures), axis=0).max()
+        assert spread["start"] > 0.1, "variations should differ before the cue"
+        assert spread["cue"] < 0.012, f"seed {seed}: the scene after the cue differs by {spread['cue']:.4f} m"
+        images_start = [_render_static_cameras(render_env, s) for s in starts]
+        images_cue = [_render_static_cameras(render_env, s) for s in cues]
+        changed_start = max(_changed_pixels(a, images_start[0]) for a in images_start[1:])
+        changed_cue = max(_changed_pixels(a, images_cue[0]) for a in images_cue[1:])
+        assert changed_start > 40, f"seed {seed}: renders before the cue should differ ({changed_start} pixels)"
+        assert changed_cue < 0.2 * changed_start, (seed, changed_start, changed_cue)
     render_env.close()
-    changed_before = max(_changed_pixels(a, images_before[0]) for a in images_before[1:])
-    changed_after = max(_changed_pixels(a, images_after[0]) for a in images_after[1:])
-    assert changed_before > 40, f"renders before the cue should differ ({changed_before} pixels changed)"
-    assert changed_after < 0.2 * changed_before, (changed_before, changed_after)
 
 
 def _changed_pixels(a: np.ndarray, b: np.ndarray, threshold: float = 40.0) -> int:

@@ -28,7 +28,7 @@ def stage1_config(demos: Path, run_dir: Path, steps: int, **run) -> stage1.Stage
     return stage1.Stage1Config(
         model=str(REPO / "configs/model/sam2act_cpu.yaml"), batch_size=4,
         data=DataConfig(demos=str(demos), tasks=TASKS, replay=str(demos.parent / "replay_trainer"), starts_every=20),
-        optim=OptimConfig(lr_per_sample=2.5e-4, warmup_steps=2),
+        optim=OptimConfig(name="adamw", lr_per_sample=2.5e-4, warmup_steps=2),
         run=RunConfig(**{"dir": str(run_dir), "steps": steps, "log_every": 1, "image_every": 2,
                          "checkpoint_every": 2, "device": "cpu", **run}))
 
@@ -36,7 +36,8 @@ def stage1_config(demos: Path, run_dir: Path, steps: int, **run) -> stage1.Stage
 def stage2_config(demos: Path, init: Path, run_dir: Path, steps: int) -> stage2.Stage2Config:
     base = stage1_config(demos, run_dir, steps)
     return stage2.Stage2Config(model=str(REPO / "configs/model/sam2act_plus_cpu.yaml"), init=str(init), windows=1,
-                               window=4, data=base.data, optim=OptimConfig(lr_per_sample=2.5e-4, warmup_steps=1),
+                               window=4, data=base.data,
+                               optim=OptimConfig(name="adamw", lr_per_sample=2.5e-4, warmup_steps=1),
                                run=base.run)
 
 
@@ -138,9 +139,11 @@ def test_stop_request_checkpoints_and_the_rerun_finishes_identically(straight_ru
     assert_same_weights(weights(run_dir), weights(straight))
 
 
-def test_stage1_learns_the_demos(memorybench_demos, tmp_path):
+@pytest.mark.parametrize("optimizer, lr_per_sample", [("adamw", 2.5e-4), ("lamb", 2.5e-3)])
+def test_stage1_learns_the_demos(memorybench_demos, tmp_path, optimizer, lr_per_sample):
     cfg = stage1_config(memorybench_demos, tmp_path / "learn", 30, image_every=0)
     cfg = dataclasses.replace(cfg, augment=trainer.batch.AugmentConfig(enabled=False),
+                              optim=dataclasses.replace(cfg.optim, name=optimizer, lr_per_sample=lr_per_sample),
                               run=dataclasses.replace(cfg.run, log_every=5, checkpoint_every=30))
     stage1.train(cfg)
     losses = [m["train/loss"] for m in metrics(tmp_path / "learn")]
@@ -160,8 +163,8 @@ def _ddp_worker(rank: int, world: int, port: int, cfg: stage1.Stage1Config, out:
     drawn, models = [], []
     real_buffer, real_wrap = KeyframeReplay.transition_buffer, stage1.wrap_ddp
 
-    def recording_buffer(self, batch_size, generator):
-        buffer = real_buffer(self, batch_size, generator)
+    def recording_buffer(self, batch_size, generator, *args):
+        buffer = real_buffer(self, batch_size, generator, *args)
         sample = buffer.sample
 
         def record():

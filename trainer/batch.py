@@ -16,28 +16,31 @@ from sam2act_ms.models.policy import make_proprio
 
 @dataclass
 class AugmentConfig:
-    """RVT-2's SE(3) augmentation of cloud and target, drawn per sample (also inside a stage-2 window)."""
+    """RVT-2's SE(3) augmentation of cloud and target, drawn per sample (stage 1) or per window (stage 2)."""
 
     enabled: bool = True
     trans_range: float = 0.125  # x (scene bounds size) per axis: +-12.5 cm for the 1 m cube
     yaw_range_deg: float = 45.0
+    per_window: bool = True  # stage 2: one draw for all steps of a window (False: a draw per step)
 
 
 def model_batch(sample: TensorDictBase, instructions: Sequence[str], embeddings: InstructionEmbeddings,
                 cfg: SAM2ActConfig, augment: AugmentConfig, generator: torch.Generator | None,
-                device: torch.device) -> dict[str, Tensor]:
+                device: torch.device, group_size: int = 1) -> dict[str, Tensor]:
     """Replay transitions (N,) -> the batch ``SAM2ActPolicy.compute_loss`` takes (every tensor (N, ...)).
 
     Fuses the cameras of the model config into a world-frame cloud, applies the augmentation (when enabled, with
     ``generator``), builds the proprio from the finger joints and the keyframe step, and looks up the instruction
-    features (``instructions[sample["instruction"]]``).
+    features (``instructions[sample["instruction"]]``). ``group_size`` consecutive samples share one augmentation
+    draw.
     """
     points, rgb, valid = fuse_cameras(sample["obs"].to_dict(), cfg.render.cameras)
     target_pos, target_quat = sample["target_pos"].float(), sample["target_quat"].float()
     if augment.enabled:
         bounds = SceneBounds(lo=cfg.render.scene_lo, hi=cfg.render.scene_hi)
         points, target_pos, target_quat = se3_augment(points, valid, target_pos, target_quat, bounds,
-                                                      augment.trans_range, augment.yaw_range_deg, generator)
+                                                      augment.trans_range, augment.yaw_range_deg, generator,
+                                                      group_size)
     qpos = torch.as_tensor(sample["obs", "agent", "qpos"])
     proprio = make_proprio(qpos[:, 7:9], torch.as_tensor(sample["keyframe"]), cfg.proprio)
     lang_tokens, lang_mask = embeddings([instructions[i] for i in sample["instruction"].tolist()])
@@ -53,7 +56,8 @@ def window_batch(sample: TensorDictBase, num_windows: int, instructions: Sequenc
                  embeddings: InstructionEmbeddings, cfg: SAM2ActConfig, augment: AugmentConfig,
                  generator: torch.Generator | None, device: torch.device) -> dict[str, Tensor]:
     """A flat window sample (W * T,) -> the ``SAM2ActPlus.forward_window`` batch (every tensor (W, T, ...))."""
-    flat = model_batch(sample, instructions, embeddings, cfg, augment, generator, device)
+    group = sample.shape[0] // num_windows if augment.per_window else 1
+    flat = model_batch(sample, instructions, embeddings, cfg, augment, generator, device, group)
     return {k: v.unflatten(0, (num_windows, -1)) for k, v in flat.items()}
 
 

@@ -6,7 +6,6 @@ samples from a generator seeded by ``seed + rank``; rank 0 alone writes checkpoi
 """
 from __future__ import annotations
 
-import argparse
 import json
 import logging
 import math
@@ -24,6 +23,7 @@ from torch import nn
 
 from tqdm import tqdm
 
+from sam2act_ms.utils.cli import InputError, MissingInputError
 from sam2act_ms.utils.config import apply_overrides, from_dict, load_yaml, to_dict
 from sam2act_ms.utils.io import atomic_path, write_bytes_atomic, write_json_atomic
 
@@ -41,12 +41,18 @@ class DataConfig:
     replay: str = "data/replay"  # where the memory-mapped keyframe replay is built (once, by rank 0)
     episodes_per_task: int | None = None  # the first N successful episodes per task, by seed; None: all
     starts_every: int = 10  # dense start frames (a multiple of the demos' --obs-every)
+    chain_fraction: float | None = 0.75  # stage 1: share of keyframe-chain states per task; None: as stored
+    task_uniform: bool = True  # stage 1: every task drawn equally often
+    eval_demos: str | None = None  # held-out demos root (<root>/<task>/episodes) for run.eval_every's metrics
+    eval_episodes: int | None = None  # the first N of them per task; None: all
 
 
 @dataclass
 class OptimConfig:
-    """AdamW (the paper's LAMB is bitsandbytes' CUDA kernel) with RVT-2's linear warm-up + cosine schedule."""
+    """LAMB (the paper's optimizer, timm's pure-PyTorch implementation) or AdamW, with RVT-2's linear warm-up +
+    cosine schedule."""
 
+    name: str = "lamb"  # lamb | adamw
     lr_per_sample: float = 1.25e-5  # lr = lr_per_sample x global batch size, as RVT-2 / SAM2Act scale it
     weight_decay: float = 1e-4
     betas: tuple[float, float] = (0.9, 0.999)
@@ -63,13 +69,14 @@ class RunConfig:
     log_every: int = 10
     image_every: int = 200  # tensorboard heatmap images; 0: never
     checkpoint_every: int = 200
+    eval_every: int = 0  # open-loop metrics (eval.offline) on data.eval_demos every N steps and at the last; 0: never
     device: str = "auto"  # auto: cuda (the rank's local GPU) when available, else cpu
 
 
 def check_positive(**values: int) -> None:
     for name, value in values.items():
         if value < 1:
-            raise ValueError(f"{name} must be >= 1, got {value}")
+            raise InputError(f"{name} must be >= 1, got {value}")
 
 
 # --------------------------------------------------------------------------------------------------- distributed
@@ -94,10 +101,10 @@ def init_distributed(device: str) -> Dist:
     rank = int(os.environ.get("RANK", "0"))
     local_rank = int(os.environ.get("LOCAL_RANK", "0"))
     if device not in ("auto", "cpu", "cuda"):
-        raise ValueError(f"run.device must be auto, cpu or cuda, got {device!r}")
+        raise InputError(f"run.device must be auto, cpu or cuda, got {device!r}")
     use_cuda = device == "cuda" or (device == "auto" and torch.cuda.is_available())
     if use_cuda and not torch.cuda.is_available():
-        raise RuntimeError("run.device=cuda but no CUDA device is available")
+        raise InputError("run.device=cuda but no CUDA device is available; use run.device=auto or cpu")
     torch_device = torch.device(f"cuda:{local_rank}") if use_cuda else torch.device("cpu")
     if use_cuda:
         torch.cuda.set_device(torch_device)
@@ -113,7 +120,7 @@ def close_distributed() -> None:
 
 def per_rank_batch(global_batch: int, world_size: int, what: str = "batch_size") -> int:
     if global_batch % world_size:
-        raise ValueError(f"{what}={global_batch} must be divisible by the number of processes ({world_size})")
+        raise InputError(f"{what}={global_batch} must be divisible by the number of processes ({world_size})")
     return global_batch // world_size
 
 
@@ -149,8 +156,15 @@ def build_optimizer(params: Iterator[nn.Parameter], cfg: OptimConfig, global_bat
     params = [p for p in params if p.requires_grad]
     if not params:
         raise ValueError("nothing to train: no parameter requires grad")
-    optimizer = torch.optim.AdamW(params, lr=cfg.lr_per_sample * global_batch, betas=cfg.betas,
-                                  weight_decay=cfg.weight_decay)
+    lr = cfg.lr_per_sample * global_batch
+    if cfg.name == "lamb":
+        from timm.optim import Lamb
+
+        optimizer: torch.optim.Optimizer = Lamb(params, lr=lr, betas=tuple(cfg.betas), weight_decay=cfg.weight_decay)
+    elif cfg.name == "adamw":
+        optimizer = torch.optim.AdamW(params, lr=lr, betas=cfg.betas, weight_decay=cfg.weight_decay)
+    else:
+        raise ValueError(f"optim.name={cfg.name!r} is unknown; allowed: lamb, adamw")
     warmup = max(0, min(cfg.warmup_steps, total_steps - 1))
 
     def factor(step: int) -> float:
@@ -207,14 +221,14 @@ def save_checkpoint(run_dir: str | Path, step: int, stage: str, config: Any, mod
 def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") -> dict:
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"checkpoint not found: {path}")
+        raise MissingInputError(f"checkpoint not found: {path}")
     try:
         state = torch.load(path, map_location=map_location, weights_only=False)
     except Exception as e:  # noqa: BLE001 - torch raises several types for a damaged file
-        raise ValueError(f"{path} is not a readable checkpoint ({type(e).__name__}: {e})") from e
+        raise InputError(f"{path} is not a readable checkpoint ({type(e).__name__}: {e})") from e
     missing = {"stage", "step", "model", "model_config"} - set(state) if isinstance(state, dict) else {"all"}
     if missing:
-        raise ValueError(f"{path} is not a sam2act-ms training checkpoint (missing {sorted(missing)})")
+        raise InputError(f"{path} is not a sam2act-ms training checkpoint (missing {sorted(missing)})")
     return state
 
 
@@ -234,7 +248,12 @@ def restore_rng(state: dict, generators: dict[str, torch.Generator]) -> None:
         g.set_state(state["generators"][name])
 
 
-def compare_configs(saved: dict, current: Any, ignore: tuple[str, ...] = ("run.steps",)) -> list[str]:
+EVAL_KEYS = ("run.eval_every", "data.eval_demos", "data.eval_episodes")
+"""Settings of the open-loop metrics: they never change training, so a run resumes with other values (or with a
+checkpoint written before they existed)."""
+
+
+def compare_configs(saved: dict, current: Any, ignore: tuple[str, ...] = ("run.steps", *EVAL_KEYS)) -> list[str]:
     """Differences between a checkpoint's config and this run's (resume guard): ``"key.sub: old -> new"``."""
     return config_differences(saved, to_dict(current), ignore)
 
@@ -378,11 +397,13 @@ class Loop:
     train_step: Callable[[int], dict[str, float]]  # step index -> metrics (floats) of this rank
     save: Callable[[int, bool], None]  # (completed steps, keep a step_<n>.pt copy); called on every rank
     log_images: Callable[[int], None] | None = None  # rank 0, every run.image_every steps
+    evaluate: Callable[[int], dict[str, float]] | None = None  # rank 0, every run.eval_every steps and at the last
 
 
 def run_loop(loop: Loop, ctx: Dist, logger: "RunLogger", start: int) -> dict:
     """Steps ``start .. run.steps``: metrics averaged over ``run.log_every`` steps and all ranks, images,
-    checkpoints every ``run.checkpoint_every`` steps and at the end or on a stop request."""
+    open-loop metrics (``eval/`` scalars, before the step's checkpoint, so a resume never skips one), checkpoints
+    every ``run.checkpoint_every`` steps and at the end or on a stop request."""
     run = loop.run
     summary_path = Path(run.dir) / "summary.json"
     if start == run.steps and summary_path.exists():
@@ -391,6 +412,7 @@ def run_loop(loop: Loop, ctx: Dist, logger: "RunLogger", start: int) -> dict:
     t0, done = time.perf_counter(), start
     window: list[dict[str, float]] = []
     last: dict[str, float] = {}
+    last_eval: dict[str, float] | None = None
     bar = tqdm(total=run.steps, initial=start, desc=loop.stage, unit="step", disable=not ctx.is_main)
     stopped = False
     with GracefulStop() as stop:
@@ -405,6 +427,10 @@ def run_loop(loop: Loop, ctx: Dist, logger: "RunLogger", start: int) -> dict:
                 window = []
             if ctx.is_main and loop.log_images is not None and run.image_every and done % run.image_every == 0:
                 loop.log_images(done)
+            if (ctx.is_main and loop.evaluate is not None and run.eval_every
+                    and (done % run.eval_every == 0 or done == run.steps)):
+                last_eval = loop.evaluate(done)
+                logger.scalars(done, last_eval, prefix="eval")
             stopped = stop.agreed(ctx)
             if done % run.checkpoint_every == 0 or done == run.steps or stopped:
                 loop.save(done, done % run.checkpoint_every == 0)
@@ -413,10 +439,11 @@ def run_loop(loop: Loop, ctx: Dist, logger: "RunLogger", start: int) -> dict:
                 break
     bar.close()
     seconds = time.perf_counter() - t0
+    extra = {} if last_eval is None else {"eval": last_eval}
     return {"stage": loop.stage, "steps": done, "target_steps": run.steps, "resumed_from": start,
             "interrupted": stopped, "world_size": ctx.world_size, "seconds": round(seconds, 2),
             "steps_per_second": round((done - start) / seconds, 3) if seconds > 0 and done > start else None,
-            "final": last, "checkpoint": str(checkpoint_path(run.dir))}
+            "final": last, **extra, "checkpoint": str(checkpoint_path(run.dir))}
 
 
 def write_summary(run_dir: str | Path, summary: dict) -> None:
@@ -428,14 +455,69 @@ def load_train_config(cls: type, path: str, overrides: list[str]) -> Any:
     return from_dict(cls, apply_overrides(load_yaml(path), overrides), Path(path).stem)
 
 
+def config_keys_help(config_cls: type) -> str:
+    """Every key of a stage config with its dataclass default, one per line (for ``--help``)."""
+    import yaml
+
+    def walk(node: Any, prefix: str) -> Iterator[str]:
+        for key, value in node.items():
+            if isinstance(value, dict) and value:
+                yield from walk(value, f"{prefix}{key}.")
+            else:
+                flow = yaml.safe_dump(json.loads(json.dumps(value)), default_flow_style=True, width=10_000)
+                yield f"  {prefix}{key}={flow.strip().removesuffix('...').strip()}"
+
+    return "\n".join(walk(to_dict(config_cls()), ""))
+
+
+def check_train_config(config: Any) -> None:
+    """Input checks of a stage config before anything is built: the output folders, and that every task of
+    ``data.tasks`` is known and has committed episodes under ``data.demos``. Raises :class:`InputError`."""
+    from sam2act_ms.utils.cli import check_output_dir
+
+    data, run = config.data, config.run
+    check_output_dir(run.dir, "run.dir")
+    check_output_dir(data.replay, "data.replay")
+    check_positive(**{"data.starts_every": data.starts_every})
+    if data.episodes_per_task is not None:
+        check_positive(**{"data.episodes_per_task": data.episodes_per_task})
+    if not data.tasks:
+        raise InputError("data.tasks is empty; name at least one task, e.g. ReopenDrawer-v1")
+    if run.device not in ("auto", "cpu", "cuda"):
+        raise InputError(f"run.device must be auto, cpu or cuda, got {run.device!r}")
+    for task in data.tasks:
+        episodes = Path(data.demos) / task / "episodes"
+        if episodes.is_dir() and any(p.suffixes == [".json"] for p in episodes.glob("seed_*.json")):
+            continue
+        import tasks  # noqa: F401  (registers the tasks and their demonstrators; only on this error path)
+        from tasks.demos.registry import registered_demonstrators
+
+        known = registered_demonstrators()
+        if task not in known:
+            raise InputError(f"data.tasks: unknown task {task!r}; known tasks (those with a demonstrator): {known}")
+        raise MissingInputError(f"data.demos={data.demos!r} holds no episodes of {task} (no {episodes}/seed_*.json); "
+                                f"generate them with `python -m tasks.generate --task {task} --out {data.demos}`")
+
+
 def cli(prog: str, doc: str, config_cls: type, train_fn: Callable[[Any], dict], argv: list[str] | None) -> int:
-    parser = argparse.ArgumentParser(prog=f"python -m {prog}", description=doc.split("\n\n")[0],
-                                     formatter_class=argparse.RawDescriptionHelpFormatter, epilog=doc)
+    """A stage's command line: the YAML and its overrides, checked (one line and exit status 2 for bad input,
+    before any model or replay is built), then ``train_fn``."""
+    from sam2act_ms.data.demos import CorruptEpisodeError
+    from sam2act_ms.utils.cli import input_errors, make_parser
+
+    parser = make_parser(prog, doc)
+    keys = ("Config keys and their defaults (the YAML sets most of them; each can be given as key.sub=value after "
+            f"it):\n{config_keys_help(config_cls)}")
+    parser.epilog = f"{parser.epilog}\n\n{keys}" if parser.epilog else keys
     parser.add_argument("--config", required=True, help="trainer YAML (configs/train/*.yaml)")
-    parser.add_argument("overrides", nargs="*", help="key.sub=value settings over the YAML, e.g. run.steps=50")
+    parser.add_argument("overrides", nargs="*", metavar="key.sub=value",
+                        help="settings over the YAML, e.g. run.steps=50 (default: none)")
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
-    summary = train_fn(load_train_config(config_cls, args.config, args.overrides))
+    with input_errors(parser, CorruptEpisodeError):
+        config = load_train_config(config_cls, args.config, args.overrides)
+        check_train_config(config)
+        logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
+        summary = train_fn(config)
     loss = summary["final"].get("loss", float("nan"))
     if int(os.environ.get("RANK", "0")) == 0:
         print(f"{prog}: {summary['steps']}/{summary['target_steps']} steps in {summary['seconds']} s, "
@@ -449,7 +531,7 @@ def open_replay(data: DataConfig, cameras: list[str], ctx: Dist):
     from sam2act_ms.data.replay import KeyframeReplay, build_replay
 
     if not data.tasks:
-        raise ValueError("data.tasks is empty; name at least one task, e.g. ReopenDrawer-v1")
+        raise InputError("data.tasks is empty; name at least one task, e.g. ReopenDrawer-v1")
     if ctx.is_main:
         build_replay([Path(data.demos) / task for task in data.tasks], data.replay, cameras, data.starts_every,
                      data.episodes_per_task, progress=True)
@@ -471,16 +553,16 @@ def resume_state(run_dir: str, config: Any, stage: str, steps: int, replay) -> d
         return None
     state = load_checkpoint(path)
     if state["stage"] != stage:
-        raise ValueError(f"{path} is a {state['stage']} checkpoint; run.dir={run_dir!r} cannot resume {stage}")
+        raise InputError(f"{path} is a {state['stage']} checkpoint; run.dir={run_dir!r} cannot resume {stage}")
     diffs = compare_configs(state["config"], config)
     if diffs:
-        raise ValueError(f"{path} was written with another config; use a new run.dir or the same settings. "
+        raise InputError(f"{path} was written with another config; use a new run.dir or the same settings. "
                          f"Differences: {'; '.join(diffs)}")
     if state["step"] > steps:
-        raise ValueError(f"{path} is at step {state['step']}, beyond run.steps={steps}")
+        raise InputError(f"{path} is at step {state['step']}, beyond run.steps={steps}")
     saved_digest = state.get("data", {}).get("replay_digest")
     if saved_digest != replay.record["digest"]:
-        raise ValueError(f"{path} was trained on other demos than {replay.path} now holds (replay digest "
+        raise InputError(f"{path} was trained on other demos than {replay.path} now holds (replay digest "
                          f"{saved_digest} -> {replay.record['digest']}); use a new run.dir")
     return state
 
@@ -532,14 +614,17 @@ class Session:
                             self.optimizer, self.scheduler, rng, keep, replay_info(self.replay))
 
     def train(self, start: int, train_step: Callable[[int], dict[str, float]], image_tag: str,
-              image: Callable[[], torch.Tensor], extra: dict) -> dict:
-        """Run the shared loop from ``start`` -> the summary (``extra`` added), written by rank 0."""
+              image: Callable[[], torch.Tensor], extra: dict,
+              evaluate: Callable[[int], dict[str, float]] | None = None) -> dict:
+        """Run the shared loop from ``start`` -> the summary (``extra`` added), written by rank 0. ``evaluate``:
+        rank 0's open-loop metrics (``offline_evaluator``)."""
         run = self.config.run
         logger = RunLogger(run.dir, self.ctx.is_main)
         if self.ctx.is_main:
             truncate_metrics(run.dir, start)
             (logger.run_dir / "config.yaml").write_text(config_yaml(self.config))
-        loop = Loop(self.stage, run, train_step, self.save, lambda step: logger.image(step, image_tag, image()))
+        loop = Loop(self.stage, run, train_step, self.save, lambda step: logger.image(step, image_tag, image()),
+                    evaluate)
         summary = run_loop(loop, self.ctx, logger, start)
         summary.update(extra)
         if self.ctx.is_main:
@@ -553,3 +638,66 @@ def replay_info(replay) -> dict:
     rgb = replay.transitions["obs", "sensor_data", replay.cameras[0], "rgb"]
     return {"cameras": replay.cameras, "image_size": int(rgb.shape[1]), "tasks": replay.env_ids,
             "instructions": replay.instructions, "replay_digest": replay.record["digest"]}
+
+
+def check_eval_config(config: Any) -> None:
+    """Input checks of the open-loop metric settings (``run.eval_every``, ``data.eval_demos``,
+    ``data.eval_episodes``): raises :class:`InputError` / :class:`MissingInputError`; nothing is loaded."""
+    run, data = config.run, config.data
+    if run.eval_every < 0:
+        raise InputError(f"run.eval_every must be >= 0 (0: never), got {run.eval_every}")
+    if not run.eval_every:
+        return
+    if not data.eval_demos:
+        raise InputError(f"run.eval_every={run.eval_every} needs data.eval_demos, a demos root of held-out episodes "
+                         "of the same tasks (python -m tasks.generate --seed-start 1000000 --out data/demos_test)")
+    if data.eval_episodes is not None:
+        check_positive(**{"data.eval_episodes": data.eval_episodes})
+    for task in data.tasks:
+        episodes = Path(data.eval_demos) / task / "episodes"
+        if not (episodes.is_dir() and any(episodes.glob("seed_*.json"))):
+            raise MissingInputError(f"data.eval_demos={data.eval_demos!r} holds no episodes of {task} (no {episodes}/"
+                                    f"seed_*.json); generate them with `python -m tasks.generate --task {task} "
+                                    f"--seed-start 1000000 --out {data.eval_demos}`")
+
+
+def offline_evaluator(policy: nn.Module, cameras: list[str], config: Any, ctx: Dist
+                      ) -> Callable[[int], dict[str, float]] | None:
+    """Rank 0's open-loop metrics (``eval.offline``) of ``policy`` (the SAM2ActPolicy in stage 1, the SAM2ActPlus in
+    stage 2) on the held-out episodes of ``data.eval_demos`` for ``data.tasks``, as ``<task>/<metric>`` scalars;
+    None when ``run.eval_every`` is 0 (and on the other ranks).
+
+    The episodes are loaded once, here. Each evaluation runs in eval mode under ``torch.no_grad()`` and puts back the
+    global RNG (CPU and CUDA), every submodule's train/eval mode and the policy's episode state (``reset()``), so a
+    run trains the same with or without it, and resumes bit-identically."""
+    check_eval_config(config)
+    run, data = config.run, config.data
+    if not run.eval_every or not ctx.is_main:
+        return None
+    from eval.offline import load_eval_episodes, offline_metrics, scalar_metrics
+
+    episodes = load_eval_episodes(data.eval_demos, data.tasks, data.eval_episodes, cameras)
+    log.info("open-loop metrics every %d steps on %d held-out episodes of %s", run.eval_every, len(episodes),
+             data.eval_demos)
+
+    def evaluate(step: int) -> dict[str, float]:
+        cpu_rng = torch.get_rng_state()
+        cuda_rng = torch.cuda.get_rng_state_all() if torch.cuda.is_available() else None
+        modes = [(m, m.training) for m in policy.modules()]
+        try:
+            policy.eval()
+            with torch.no_grad():
+                result = offline_metrics(policy, episodes)
+        finally:
+            for module, training in modes:
+                module.training = training
+            policy.reset()
+            torch.set_rng_state(cpu_rng)
+            if cuda_rng is not None:
+                torch.cuda.set_rng_state_all(cuda_rng)
+        scalars = scalar_metrics(result)
+        log.info("step %d open-loop: %s", step, ", ".join(f"{k} {v:.3g}" for k, v in scalars.items()
+                                                           if k.endswith(("fine_cm_median", "memory_decision"))))
+        return scalars
+
+    return evaluate

@@ -21,7 +21,8 @@ from sam2act_ms.models.policy import SAM2ActPolicy, build_policy
 from trainer.batch import AugmentConfig, model_batch
 from trainer.common import (
     DataConfig, OptimConfig, RunConfig, Session, build_optimizer, check_positive, cli, clip_and_step,
-    close_distributed, heatmap_picture, init_distributed, open_replay, per_rank_batch, rank_generators, wrap_ddp,
+    close_distributed, heatmap_picture, init_distributed, offline_evaluator, open_replay, per_rank_batch,
+    rank_generators, wrap_ddp,
 )
 
 log = logging.getLogger("trainer.stage1")
@@ -80,7 +81,9 @@ def train(cfg: Stage1Config) -> dict:
         torch.manual_seed(cfg.run.seed + ctx.rank)  # this rank's dropout and fine-view noise
         session = Session("stage1", cfg, model_cfg, policy, optimizer, scheduler, generators, replay, ctx)
         start = session.resume()
-        buffer = replay.transition_buffer(local_batch, generators["sampler"])
+        evaluate = offline_evaluator(policy, list(model_cfg.render.cameras), cfg, ctx)
+        buffer = replay.transition_buffer(local_batch, generators["sampler"], cfg.data.chain_fraction,
+                                          cfg.data.task_uniform)
         model = wrap_ddp(PolicyLoss(policy), ctx)
         last_batch: dict[str, torch.Tensor] = {}
 
@@ -94,7 +97,8 @@ def train(cfg: Stage1Config) -> dict:
             return metrics
 
         return session.train(start, train_step, "train/coarse_heatmap", lambda: heatmap_image(policy, last_batch),
-                             {"batch_size": cfg.batch_size, "transitions": len(replay), "tasks": replay.env_ids})
+                             {"batch_size": cfg.batch_size, "transitions": len(replay), "tasks": replay.env_ids},
+                             evaluate)
     finally:
         close_distributed()
 

@@ -18,13 +18,13 @@ import torch
 
 from sam2act_ms.geometry import project_to_views
 from sam2act_ms.models.sam2act_plus import SAM2ActPlus, build_sam2act_plus, load_plus_config
+from sam2act_ms.utils.cli import InputError
 from sam2act_ms.utils.config import to_dict
 from trainer.batch import AugmentConfig, window_batch
 from trainer.common import (
     DataConfig, OptimConfig, RunConfig, Session, build_optimizer, check_positive, cli, clip_and_step,
     close_distributed, config_differences, heatmap_picture, init_distributed, load_checkpoint, open_replay,
-    per_rank_batch,
-    rank_generators, wrap_ddp,
+    offline_evaluator, per_rank_batch, rank_generators, wrap_ddp,
 )
 
 log = logging.getLogger("trainer.stage2")
@@ -52,11 +52,11 @@ def build_from_stage1(cfg: Stage2Config) -> SAM2ActPlus:
     plus_cfg = load_plus_config(cfg.model, cfg.model_overrides)
     state = load_checkpoint(cfg.init)
     if state["stage"] != "stage1":
-        raise ValueError(f"init={cfg.init!r} is a {state['stage']} checkpoint; stage 2 starts from a stage-1 one")
+        raise InputError(f"init={cfg.init!r} is a {state['stage']} checkpoint; stage 2 starts from a stage-1 one")
     ours = {k: v for k, v in to_dict(plus_cfg).items() if k != "memory"}
     diffs = sorted({d.split(".")[0] for d in config_differences(state["model_config"], ours)})
     if diffs:
-        raise ValueError(f"model={cfg.model!r} differs from the network in init={cfg.init!r} in sections {diffs}; "
+        raise InputError(f"model={cfg.model!r} differs from the network in init={cfg.init!r} in sections {diffs}; "
                          "make the SAM2Act+ YAML's base the stage-1 model YAML")
     plus = build_sam2act_plus(plus_cfg)
     plus.policy.load_state_dict(state["model"])
@@ -111,6 +111,7 @@ def train(cfg: Stage2Config) -> dict:
         torch.manual_seed(cfg.run.seed + ctx.rank)
         session = Session("stage2", cfg, plus_cfg, plus, optimizer, scheduler, generators, replay, ctx)
         start = session.resume()
+        evaluate = offline_evaluator(plus, list(plus_cfg.render.cameras), cfg, ctx)
         buffer = replay.window_buffer(window, local_windows, generators["sampler"])
         model = wrap_ddp(plus, ctx)  # SAM2ActPlus.forward is forward_window
         last_batch: dict[str, torch.Tensor] = {}
@@ -127,7 +128,8 @@ def train(cfg: Stage2Config) -> dict:
         return session.train(start, train_step, "train/memory_heatmap",
                              lambda: memory_heatmap_image(plus, last_batch),
                              {"windows": cfg.windows, "window": window, "init": cfg.init,
-                              "chains": len(replay.chain_lengths()), "tasks": replay.env_ids})
+                              "chains": len(replay.chain_lengths()), "tasks": replay.env_ids},
+                             evaluate)
     finally:
         close_distributed()
 

@@ -4,7 +4,7 @@ base: sam2act_cpu.yaml
 memory:
   num_layers: 2
   mem_dim: 32
-  num_maskmem: 9         # the same memory length as the paper, so the MemoryBench windows fit
+  num_maskmem: 13        # the paper's 9 does not hold our 12-14 keyframe chains: the cue would leave the bank
   num_heads: 1
   dim_feedforward: 256
   dropout: 0.1
@@ -12,8 +12,8 @@ memory:
   mask_stride: 8         # the 64^2 heatmap reaches the 8^2 token grid with 3 stride-2 convs, no resize
   fuser_layers: 2
   fuser_kernel: 7
-  window_per_task:
-    ReopenDrawer-v1: 8
-    PutBlockBack-v1: 10
-    RearrangeBlock-v1: 10
-  default_window: 10
+  window_per_task:      # the whole keyframe chain: every window starts at the episode start, as evaluation does
+    ReopenDrawer-v1: 12
+    PutBlockBack-v1: 14
+    RearrangeBlock-v1: 14
+  default_window: 14

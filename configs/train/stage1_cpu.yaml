@@ -9,6 +9,7 @@ data:
   episodes_per_task: null
   starts_every: 10
 optim:
+  name: adamw              # measured at CPU scale (lr 1e-3); the paper configs use lamb
   lr_per_sample: 1.25e-4   # lr 1e-3 at batch 8: the paper's 1.25e-5 per sample is tuned for ~80k steps at batch 192
   weight_decay: 1.0e-4
   betas: [0.9, 0.999]

@@ -13,6 +13,7 @@ data:
   episodes_per_task: 100
   starts_every: 10
 optim:
+  name: lamb
   lr_per_sample: 1.25e-6
   weight_decay: 1.0e-4
   betas: [0.9, 0.999]

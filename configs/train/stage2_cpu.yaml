@@ -11,6 +11,7 @@ data:
   episodes_per_task: null
   starts_every: 10
 optim:
+  name: adamw              # measured at CPU scale (lr 1e-3); the paper configs use lamb
   lr_per_sample: 1.25e-4   # lr 1e-3 for a window of 8; the paper's 1.25e-6 per sample is for 12.5k steps at 320
   weight_decay: 1.0e-4
   betas: [0.9, 0.999]

@@ -9,9 +9,10 @@ One episode per seed, in ``<task_dir>/episodes/``:
     env_states/...     (T+1, ...)          env.get_state_dict() of every state, batch dim dropped
     dense/qpos, dense/qvel (T+1, Q), dense/tcp_pose (T+1, 7) xyz+wxyz, dense/gripper_open (T+1,) bool
     dense/ignore_collision (T,) bool       annotation of the motion segment each action belongs to
+    dense/memory_decision (T,) bool        the motion's goal depends on the variation and comes after the cue
     dense/info/<key>   (T+1,)              info flags (evaluate()) after reset and after each action
     keyframes/index    (K,) int64          state indices, see sam2act_ms.data.keyframes
-    keyframes/{tcp_pose (K,7), gripper_open (K,), qpos (K,Q), ignore_collision (K,)}
+    keyframes/{tcp_pose (K,7), gripper_open (K,), qpos (K,Q), ignore_collision (K,), memory_decision (K,)}
     keyframes/{target_pose (K,7), target_gripper_open (K,), target_ignore_collision (K,)}
                                            the label seen from keyframe k: keyframe k+1 (the last repeats itself)
     rendered_obs/frame_index (F,) int64    states rendered: every N-th state and every keyframe
@@ -37,10 +38,10 @@ from typing import Any, Iterable, Iterator
 import h5py
 import numpy as np
 
-from sam2act_ms.data.keyframes import KeyframeConfig, extract_keyframes, keyframe_ignore_collision
+from sam2act_ms.data.keyframes import KeyframeConfig, extract_keyframes, motion_flags, settle_gripper_keyframes
 from sam2act_ms.utils.io import atomic_path, write_json_atomic
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 EPISODES_DIRNAME = "episodes"
 ARM_JOINTS = 7
 """Panda: qpos/qvel[:7] are the arm joints, [7:9] the fingers."""
@@ -69,6 +70,7 @@ class Trajectory:
     tcp_pose: np.ndarray  # (T+1, 7) xyz + wxyz
     gripper_open: np.ndarray  # (T+1,) bool: command in effect (state 0: measured finger opening)
     ignore_collision: np.ndarray  # (T,) bool
+    memory_decision: np.ndarray  # (T,) bool: the motion's goal depends on the variation (after the cue)
     terminated: np.ndarray  # (T,) bool
     truncated: np.ndarray  # (T,) bool
     info: dict[str, np.ndarray] = field(default_factory=dict)  # (T+1,) each
@@ -97,6 +99,7 @@ class Keyframes:
     gripper_open: np.ndarray  # (K,) bool
     qpos: np.ndarray  # (K, Q)
     ignore_collision: np.ndarray  # (K,) bool, of the motion that reaches the keyframe
+    memory_decision: np.ndarray  # (K,) bool: the motion that reaches it depends on the variation, after the cue
     target_pose: np.ndarray  # (K, 7): tcp pose of keyframe k+1; the last keyframe repeats its own
     target_gripper_open: np.ndarray  # (K,)
     target_ignore_collision: np.ndarray  # (K,)
@@ -106,7 +109,9 @@ class Keyframes:
         index = extract_keyframes(traj.qvel[:, :ARM_JOINTS], traj.gripper_open, traj.tcp_pose, traj.control_freq, config)
         if len(index) == 0:
             raise ValueError(f"trajectory of seed {traj.seed} has no actions, hence no keyframes")
-        ignore = keyframe_ignore_collision(index, traj.ignore_collision)
+        arm_targets = traj.actions[:, :ARM_JOINTS]
+        index = settle_gripper_keyframes(index, traj.gripper_open, arm_targets)
+        ignore = motion_flags(index, traj.ignore_collision, arm_targets, traj.gripper_open)
         nxt = np.minimum(np.arange(len(index)) + 1, len(index) - 1)
         return cls(
             index=index,
@@ -114,6 +119,7 @@ class Keyframes:
             gripper_open=traj.gripper_open[index],
             qpos=traj.qpos[index],
             ignore_collision=ignore,
+            memory_decision=motion_flags(index, traj.memory_decision, arm_targets, traj.gripper_open),
             target_pose=traj.tcp_pose[index[nxt]],
             target_gripper_open=traj.gripper_open[index[nxt]],
             target_ignore_collision=ignore[nxt],
@@ -173,7 +179,9 @@ def stack_nested(trees: list[NestedArrays]) -> NestedArrays:
 
 
 def _write_nested(group: h5py.Group, tree: NestedArrays) -> None:
-    for key, value in tree.items():
+    """Groups and datasets in sorted key order: the dicts' own order can follow PYTHONHASHSEED (ManiSkill builds a
+    camera's rgb / depth from a set), and the file's bytes (its sha256 is the commit record) must not."""
+    for key, value in sorted(tree.items()):
         if isinstance(value, dict):
             _write_nested(group.create_group(key, track_order=True), value)
         elif key in ("rgb", "depth", "segmentation"):
@@ -258,7 +266,7 @@ def write_episode(task_dir: str | Path, episode: Episode, env_info: dict) -> Pat
                     g.create_dataset(flag, data=traj.info[flag][1:].astype(bool))
             _write_nested(g.create_group("env_states", track_order=True), traj.env_states)
             dense = g.create_group("dense", track_order=True)
-            for name in ("qpos", "qvel", "tcp_pose", "gripper_open", "ignore_collision"):
+            for name in ("qpos", "qvel", "tcp_pose", "gripper_open", "ignore_collision", "memory_decision"):
                 dense.create_dataset(name, data=getattr(traj, name))
             _write_nested(dense.create_group("info", track_order=True), traj.info)
             kg = g.create_group("keyframes", track_order=True)
@@ -386,6 +394,7 @@ def load_episode(json_path: str | Path, load_observations: bool = True) -> Episo
             tcp_pose=dense["tcp_pose"][()],
             gripper_open=dense["gripper_open"][()],
             ignore_collision=dense["ignore_collision"][()],
+            memory_decision=dense["memory_decision"][()],
             terminated=g["terminated"][()],
             truncated=g["truncated"][()],
             info=_read_nested(dense["info"]),

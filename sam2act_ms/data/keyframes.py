@@ -130,17 +130,61 @@ def extract_keyframes(
     return np.asarray(keyframes, dtype=np.int64)
 
 
-def keyframe_ignore_collision(keyframes: np.ndarray, ignore_collision: np.ndarray) -> np.ndarray:
-    """Ignore-collision flag of the motion that reaches each keyframe.
+def settle_gripper_keyframes(keyframes: np.ndarray, gripper_open: np.ndarray, arm_targets: np.ndarray) -> np.ndarray:
+    """Move each gripper-toggle keyframe to the state where the gripper action has run its course.
 
-    ``ignore_collision`` holds one flag per action (T,); action ``t`` leads from state ``t`` to ``t + 1``,
-    so keyframe ``k`` takes the flag of the frame before it, ``ignore_collision[k - 1]``.
+    A toggle keyframe is first found at the first state under the new gripper command, one control step after
+    it: the fingers are still moving there. While the gripper acts, the demonstrator holds the arm's joint target;
+    the keyframe becomes the last state of that hold (the state the next motion starts from, and what an executor
+    that moves, then actuates the gripper, then observes, sees). A toggle whose hold reaches the next keyframe
+    merges into it.
+
+    Args:
+        keyframes: (K,) increasing state indices in ``1..T``.
+        gripper_open: (T+1,) bool, the gripper command in effect at each state.
+        arm_targets: (T, J) the arm part of each action (``pd_joint_pos`` targets).
+    Returns:
+        (K',) increasing state indices, K' <= K.
+    """
+    keyframes = np.asarray(keyframes, dtype=np.int64)
+    gripper_open = np.asarray(gripper_open).astype(bool)
+    arm_targets = np.asarray(arm_targets)
+    num_steps = len(arm_targets)
+    settled: list[int] = []
+    for i, k in enumerate(keyframes.tolist()):
+        if k >= 1 and gripper_open[k] != gripper_open[k - 1]:
+            hold = arm_targets[k - 1]
+            while (k < num_steps and gripper_open[k + 1] == gripper_open[k]
+                   and np.array_equal(arm_targets[k], hold)):
+                k += 1
+            if i + 1 < len(keyframes) and k >= keyframes[i + 1]:
+                continue  # the next keyframe comes while the gripper still acts: it stands for both
+        settled.append(k)
+    return np.asarray(settled, dtype=np.int64)
+
+
+def motion_flags(keyframes: np.ndarray, flags: np.ndarray, arm_targets: np.ndarray,
+                 gripper_open: np.ndarray) -> np.ndarray:
+    """A per-action annotation (such as the ignore-collision flag) of the arm motion that reaches each keyframe.
+
+    ``flags`` holds one value per action (T,); action ``t`` leads from state ``t`` to ``t + 1``. The motion that
+    reaches keyframe ``k`` is the last action before ``k`` that changes the arm's joint target under an unchanged
+    gripper command: the gripper actions (which hold the arm where it is) and the holds after a motion carry no
+    motion of their own. ``arm_targets`` (T, J) are the arm parts of the actions, ``gripper_open`` (T+1,) the
+    gripper command in effect at each state (action ``t`` sets the one of state ``t + 1``).
     Returns (K,) bool.
     """
     keyframes = np.asarray(keyframes, dtype=np.int64)
-    ignore_collision = np.asarray(ignore_collision).astype(bool)
-    if len(keyframes) and (keyframes.min() < 1 or keyframes.max() > len(ignore_collision)):
-        raise ValueError(
-            f"keyframes must lie in 1..{len(ignore_collision)} (one flag per action), got {keyframes.tolist()}"
-        )
-    return ignore_collision[keyframes - 1]
+    flags = np.asarray(flags).astype(bool)
+    arm_targets = np.asarray(arm_targets)
+    if len(keyframes) and (keyframes.min() < 1 or keyframes.max() > len(flags)):
+        raise ValueError(f"keyframes must lie in 1..{len(flags)} (one flag per action), got {keyframes.tolist()}")
+    if len(arm_targets) != len(flags):
+        raise ValueError(f"got {len(flags)} flags for {len(arm_targets)} actions")
+    gripper_open = np.asarray(gripper_open).astype(bool)
+    moves = np.ones(len(flags), dtype=bool)
+    moves[1:] = np.any(arm_targets[1:] != arm_targets[:-1], axis=1) & (gripper_open[2:] == gripper_open[1:-1])
+    motion_steps = np.flatnonzero(moves)
+    # The last motion step before each keyframe (action 0 always counts as one).
+    last = motion_steps[np.searchsorted(motion_steps, keyframes, side="left") - 1]
+    return flags[last]

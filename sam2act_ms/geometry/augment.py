@@ -31,16 +31,18 @@ def yaw_matrix(yaw: Tensor) -> Tensor:
 
 def se3_augment(points: Tensor, valid: Tensor, target_pos: Tensor, target_quat: Tensor,
                 bounds: SceneBounds = DEFAULT_BOUNDS, trans_range: float = 0.125, yaw_range_deg: float = 45.0,
-                generator: torch.Generator | None = None) -> tuple[Tensor, Tensor, Tensor]:
-    """Perturb each sample's cloud and target by one random rigid motion.
+                generator: torch.Generator | None = None, group_size: int = 1) -> tuple[Tensor, Tensor, Tensor]:
+    """Perturb each group of ``group_size`` consecutive samples (cloud and target) by one random rigid motion.
 
     Args:
         points: (B, N, 3) world metres; valid: (B, N) bool, invalid points are returned unchanged.
         target_pos: (B, 3) world metres; target_quat: (B, 4) wxyz.
         trans_range: translation is uniform in ``+-trans_range * (hi - lo)`` per axis (+-12.5 cm for the 1 m cube),
-            then clamped so the moved target stays inside ``bounds`` (the cloud gets the same clamped shift).
-        yaw_range_deg: yaw uniform in ``+-yaw_range_deg`` about the vertical axis through the target position.
+            then reduced so the group's moved targets stay inside ``bounds`` (its clouds get the same shift).
+        yaw_range_deg: yaw uniform in ``+-yaw_range_deg`` about the vertical axis through the group's first target.
         generator: optional ``torch.Generator`` for reproducible draws (any device).
+        group_size: samples that share one draw, e.g. the steps of a stage-2 window, so the scenes a memory
+            holds stay aligned with each other; B must be a multiple of it. 1: a draw per sample.
 
     Returns:
         (points, target_pos, target_quat) moved, the quaternion with w >= 0. Re-crop the cloud afterwards
@@ -54,18 +56,32 @@ def se3_augment(points: Tensor, valid: Tensor, target_pos: Tensor, target_quat: 
                          f"got {tuple(target_pos.shape)}, {tuple(target_quat.shape)}")
     if trans_range < 0 or yaw_range_deg < 0:
         raise ValueError(f"ranges must be >= 0, got trans_range={trans_range}, yaw_range_deg={yaw_range_deg}")
+    if group_size < 1 or batch % group_size:
+        raise ValueError(f"group_size={group_size} must be >= 1 and divide the batch size {batch}")
+    groups = batch // group_size
     draw_device = generator.device if generator is not None else points.device
-    uniform = torch.rand(batch, 4, generator=generator, device=draw_device).to(points.device, points.dtype) * 2 - 1
+    uniform = torch.rand(groups, 4, generator=generator, device=draw_device).to(points.device, points.dtype) * 2 - 1
     lo, hi = bounds.tensors(points)
-    new_pos = (target_pos + uniform[:, :3] * trans_range * (hi - lo)).clamp(lo, hi)
     yaw = uniform[:, 3] * math.radians(yaw_range_deg)
+    rotation = yaw_matrix(yaw)  # (G, 3, 3)
+    targets = target_pos.to(points.dtype).view(groups, group_size, 3)
+    pivot = targets[:, :1]  # (G, 1, 3)
 
-    rotation = yaw_matrix(yaw)
-    offset = points - target_pos[:, None]
-    # R @ offset as an elementwise sum rather than a matmul, which may run in TF32 on GPUs.
-    moved = (rotation[:, None, :, :] * offset[:, :, None, :]).sum(dim=-1) + new_pos[:, None]
+    def move(x: Tensor) -> Tensor:
+        """(G, M, 3) -> rotated about the pivot (R @ offset as an elementwise sum: no TF32 matmul on GPUs)."""
+        return (rotation[:, None, :, :] * (x - pivot)[:, :, None, :]).sum(dim=-1) + pivot
+
+    shift = uniform[:, None, :3] * trans_range * (hi - lo)
+    moved_targets = move(targets) + shift
+    # The smallest correction that brings every target of the group back inside the bounds.
+    shift = shift + (lo - moved_targets).clamp(min=0).amax(1, keepdim=True) \
+        - (moved_targets - hi).clamp(min=0).amax(1, keepdim=True)
+    new_pos = (move(targets) + shift).clamp(lo, hi).view(batch, 3)
+
+    cloud = points.view(groups, group_size * points.shape[1], 3)
+    moved = (move(cloud) + shift).view_as(points)
     moved = torch.where(valid.unsqueeze(-1), moved, points)
-    half = yaw / 2
+    half = yaw.repeat_interleave(group_size) / 2
     yaw_quat = torch.stack([half.cos(), torch.zeros_like(half), torch.zeros_like(half), half.sin()], dim=-1)
     new_quat = quat_multiply(yaw_quat, target_quat.to(points.dtype))
     new_quat = new_quat * torch.where(new_quat[:, :1] < 0, -1.0, 1.0)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from sam2act_ms.utils.cli import InputError
 from sam2act_ms.utils.config import from_dict, load_config
 
 ENCODER_SIZES = ("tiny", "small", "base_plus", "large", "cpu")
@@ -139,44 +140,44 @@ class SAM2ActConfig:
         return self.render.img_size // self.mvt.patch_size
 
     def validate(self) -> None:
-        """Raise ValueError naming the first inconsistent value."""
+        """Raise InputError (a ValueError) naming the first inconsistent value."""
         r, e, m, u = self.render, self.encoder, self.mvt, self.upsampler
         if r.img_size % m.patch_size:
-            raise ValueError(f"render.img_size={r.img_size} must be a multiple of mvt.patch_size={m.patch_size}")
+            raise InputError(f"render.img_size={r.img_size} must be a multiple of mvt.patch_size={m.patch_size}")
         if e.size not in ENCODER_SIZES:
-            raise ValueError(f"encoder.size={e.size!r}; allowed: {ENCODER_SIZES}")
+            raise InputError(f"encoder.size={e.size!r}; allowed: {ENCODER_SIZES}")
         if e.finetune not in FINETUNE_MODES:
-            raise ValueError(f"encoder.finetune={e.finetune!r}; allowed: {FINETUNE_MODES}")
+            raise InputError(f"encoder.finetune={e.finetune!r}; allowed: {FINETUNE_MODES}")
         if u.mode not in UPSAMPLER_MODES:
-            raise ValueError(f"upsampler.mode={u.mode!r}; allowed: {UPSAMPLER_MODES}")
+            raise InputError(f"upsampler.mode={u.mode!r}; allowed: {UPSAMPLER_MODES}")
         if e.enabled and e.input_size != 16 * self.token_grid:
-            raise ValueError(
+            raise InputError(
                 f"encoder.input_size={e.input_size} must be 16 x the token grid ({self.token_grid} = render.img_size "
                 f"{r.img_size} / mvt.patch_size {m.patch_size}), i.e. {16 * self.token_grid}, so that the SAM2 "
                 "1/16 level lines up with the MVT tokens")
         if not e.enabled and u.mode == "multires" and u.use_encoder_levels:
-            raise ValueError("encoder.enabled=false leaves no SAM2 levels for the multi-resolution upsampler: set "
+            raise InputError("encoder.enabled=false leaves no SAM2 levels for the multi-resolution upsampler: set "
                              "upsampler.mode=single (the RVT-2 baseline) or upsampler.use_encoder_levels=false")
         if u.mode == "multires":
             if m.token_dim % 4:
-                raise ValueError(f"mvt.token_dim={m.token_dim} must be divisible by 4 for the multires upsampler")
+                raise InputError(f"mvt.token_dim={m.token_dim} must be divisible by 4 for the multires upsampler")
             if r.img_size % 2 or r.img_size // 2 < 4 * self.token_grid:
-                raise ValueError(f"render.img_size={r.img_size} must be even and >= 8 x the token grid "
+                raise InputError(f"render.img_size={r.img_size} must be even and >= 8 x the token grid "
                                  f"({self.token_grid}) for the multires upsampler (16 -> 32 -> 64 -> img_size)")
         for name in ("patch_dim", "sam_dim", "proprio_dim"):
             if getattr(m, name) % 4:
-                raise ValueError(f"mvt.{name}={getattr(m, name)} must be divisible by 4 (GroupNorm with 4 groups)")
+                raise InputError(f"mvt.{name}={getattr(m, name)} must be divisible by 4 (GroupNorm with 4 groups)")
         if r.zoom_scale <= 1.0:
-            raise ValueError(f"render.zoom_scale={r.zoom_scale} must be > 1")
+            raise InputError(f"render.zoom_scale={r.zoom_scale} must be > 1")
         if not 0.0 <= r.fine_center_noise * r.zoom_scale < 1.0:
-            raise ValueError(f"render.fine_center_noise={r.fine_center_noise} x zoom_scale must be in [0, 1) so the "
+            raise InputError(f"render.fine_center_noise={r.fine_center_noise} x zoom_scale must be in [0, 1) so the "
                              "target stays inside the fine views")
         if u.hidden_mult < 1:
-            raise ValueError(f"upsampler.hidden_mult={u.hidden_mult} must be >= 1")
+            raise InputError(f"upsampler.hidden_mult={u.hidden_mult} must be >= 1")
         if self.heads.rotation_bins < 2 or 360 % self.heads.rotation_bins:
-            raise ValueError(f"heads.rotation_bins={self.heads.rotation_bins} must divide 360")
+            raise InputError(f"heads.rotation_bins={self.heads.rotation_bins} must divide 360")
         if self.proprio.episode_length < 2:
-            raise ValueError(f"proprio.episode_length={self.proprio.episode_length} must be >= 2")
+            raise InputError(f"proprio.episode_length={self.proprio.episode_length} must be >= 2")
 
 
 def load_model_config(path: str, overrides: list[str] | None = None) -> SAM2ActConfig:

@@ -67,6 +67,27 @@ class CoarseOutput:
         return self.locator(self.heatmap_logits.detach())
 
 
+@dataclass
+class KeyframePrediction:
+    """One keyframe step of the policy (``predict_keyframe``), world frame, B samples."""
+
+    position: Tensor  # (B, 3) the fine branch's point: the action
+    quaternion: Tensor  # (B, 4) wxyz
+    gripper_open: Tensor  # (B,) bool
+    ignore_collision: Tensor  # (B,) bool
+    coarse_position: Tensor  # (B, 3) the coarse branch's point, around which the fine views were rendered
+
+    @classmethod
+    def from_output(cls, out: Mapping[str, Tensor]) -> "KeyframePrediction":
+        """From the dict ``SAM2ActPolicy.forward(..., use_targets=False)`` returns."""
+        return cls(out["position"], out["quaternion"], out["gripper_open"], out["ignore_collision"],
+                   out["coarse_position"])
+
+    def action(self) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+        """-> (position, quaternion, gripper_open, ignore_collision): what ``predict`` returns."""
+        return self.position, self.quaternion, self.gripper_open, self.ignore_collision
+
+
 def heatmap_cross_entropy(logits: Tensor, target: Tensor) -> Tensor:
     """Soft-target cross-entropy over the pixels of each view, minus the target's entropy; mean over views and batch.
 
@@ -163,7 +184,7 @@ class SAM2ActPolicy(nn.Module):
 
         Returns coarse_logits / fine_logits (B, V, S, S), fine_center (B, 3) cube, rotation_logits (B, 3, bins),
         gripper_logits, collision_logits (B, 2); without targets also position (B, 3) world, quaternion (B, 4) wxyz,
-        gripper_open, ignore_collision (B,) bool.
+        gripper_open, ignore_collision (B,) bool and coarse_position (B, 3) world (the coarse point = fine_center).
         """
         use_targets = self.training if use_targets is None else use_targets
         if use_targets:
@@ -201,6 +222,7 @@ class SAM2ActPolicy(nn.Module):
             out["quaternion"] = bins_to_quaternion(heads.rotation.argmax(-1), bins)
             out["gripper_open"] = heads.gripper.argmax(-1) == 1
             out["ignore_collision"] = heads.collision.argmax(-1) == 1
+            out["coarse_position"] = self.normalizer.to_world(center)
         return out
 
     # ----------------------------------------------------------------------------------------------- losses
@@ -260,6 +282,11 @@ class SAM2ActPolicy(nn.Module):
 
         Each call is one keyframe step: the time feature uses the number of calls since ``reset()``.
         """
+        return self.predict_keyframe(obs, instruction).action()
+
+    @torch.no_grad()
+    def predict_keyframe(self, obs: Mapping[str, Any], instruction: str) -> KeyframePrediction:
+        """``predict`` with the coarse branch's point too (one keyframe step)."""
         device = next(self.parameters()).device
         batch = self.batch_from_obs(obs, instruction, device)
         was_training = self.training
@@ -269,7 +296,7 @@ class SAM2ActPolicy(nn.Module):
         finally:
             self.train(was_training)
         self.keyframe_index += 1
-        return out["position"], out["quaternion"], out["gripper_open"], out["ignore_collision"]
+        return KeyframePrediction.from_output(out)
 
     def batch_from_obs(self, obs: Mapping[str, Any], instruction: str, device: torch.device) -> dict[str, Tensor]:
         """The model-input part of a batch from a ManiSkill observation at the current keyframe index."""

@@ -27,12 +27,13 @@ from typing import Any, Iterator, Mapping
 import torch
 from torch import Tensor, nn
 
+from sam2act_ms.utils.cli import InputError
 from sam2act_ms.utils.config import apply_overrides, from_dict, load_yaml
 
 from .config import SAM2ActConfig
 from .memory import CoarseMemory, MemoryConfig
 from .mvt import NUM_VIEWS
-from .policy import CoarseOutput, SAM2ActPolicy, build_policy
+from .policy import CoarseOutput, KeyframePrediction, SAM2ActPolicy, build_policy
 
 
 @dataclass
@@ -45,7 +46,7 @@ class SAM2ActPlusConfig(SAM2ActConfig):
         super().validate()
         dim, heads = self.mvt.token_dim, self.memory.num_heads
         if dim % heads or (dim // heads) % 4:
-            raise ValueError(f"mvt.token_dim={dim} / memory.num_heads={heads} must be a whole multiple of 4 "
+            raise InputError(f"mvt.token_dim={dim} / memory.num_heads={heads} must be a whole multiple of 4 "
                              "(2D RoPE in the memory attention)")
 
 
@@ -69,7 +70,7 @@ def plus_config_from_dict(data: dict[str, Any]) -> SAM2ActPlusConfig:
 def _load_with_base(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
     path = path.resolve()
     if path in seen:
-        raise ValueError(f"config base cycle: {' -> '.join(map(str, seen + (path,)))}")
+        raise InputError(f"config base cycle: {' -> '.join(map(str, seen + (path,)))}")
     data = load_yaml(path)
     base = data.pop("base", None)
     if base is None:
@@ -154,6 +155,11 @@ class SAM2ActPlus(nn.Module):
         """``SAM2ActPolicy.predict`` with the memory: one keyframe step of the current episode; the bank keeps
         this step's memory for the next ones. -> position_xyz (B, 3) world, quaternion (B, 4) wxyz,
         gripper_open (B,) bool, ignore_collision (B,) bool."""
+        return self.predict_keyframe(obs, instruction).action()
+
+    @torch.no_grad()
+    def predict_keyframe(self, obs: Mapping[str, Any], instruction: str) -> KeyframePrediction:
+        """``predict`` with the (memory-conditioned) coarse branch's point too."""
         device = next(self.parameters()).device
         batch = self.policy.batch_from_obs(obs, instruction, device)
         was_training = self.training
@@ -163,7 +169,7 @@ class SAM2ActPlus(nn.Module):
         finally:
             self.train(was_training)
         self.policy.keyframe_index += 1
-        return out["position"], out["quaternion"], out["gripper_open"], out["ignore_collision"]
+        return KeyframePrediction.from_output(out)
 
 
 def _window_length(window_batch: Mapping[str, Tensor]) -> int:

@@ -17,6 +17,7 @@ without the ``+ P(L)`` terms (Table 6, no multi-resolution inputs).
 """
 from __future__ import annotations
 
+import torch
 import torch.nn as nn
 import torch.nn.functional as F
 from sam2.modeling.sam2_utils import LayerNorm2d
@@ -46,9 +47,11 @@ class ConvexUpsample(nn.Module):
         r = self.ratio
         low = self.refine(x)  # (N, C_out, h, w)
         out_dim = low.shape[1]
-        weights = (self.mask_scale * self.mask(x)).view(n, 1, 9, r, r, h, w).softmax(dim=2)
-        neighbours = F.unfold(low, kernel_size=3, padding=1).view(n, out_dim, 9, 1, 1, h, w)
-        up = (weights * neighbours).sum(dim=2)  # (N, C_out, r, r, h, w)
+        weights = (self.mask_scale * self.mask(x)).view(n, 9, r, r, h, w).softmax(dim=1)
+        neighbours = F.unfold(low, kernel_size=3, padding=1).view(n, out_dim, 9, h, w)
+        # A contraction over the 9 neighbours, not a broadcast product then a sum: the (N, C_out, 9, r, r, h, w)
+        # product was the largest tensor of a CPU training step (trainer.bench).
+        up = torch.einsum("nkxyhw,nckhw->ncxyhw", weights, neighbours)  # (N, C_out, r, r, h, w)
         return up.permute(0, 1, 4, 2, 5, 3).reshape(n, out_dim, h * r, w * r)
 
 

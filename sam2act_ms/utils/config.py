@@ -1,7 +1,9 @@
 """Typed configs: nested dataclasses filled from YAML with strict key checking.
 
 Every pipeline has a dataclass config; YAML files in ``configs/`` fill it. Unknown keys are errors that
-name the key and list the allowed ones, so a typo never silently falls back to a default.
+name the key and list the allowed ones, so a typo never silently falls back to a default, and every value is
+checked against its field's type. Bad input raises ``InputError`` (a ``ValueError``; ``MissingInputError`` for a
+missing file is also a ``FileNotFoundError``), which the command lines print as one line.
 """
 from __future__ import annotations
 
@@ -13,6 +15,8 @@ from typing import Any, TypeVar
 
 import yaml
 
+from sam2act_ms.utils.cli import InputError, MissingInputError
+
 T = TypeVar("T")
 
 
@@ -23,7 +27,7 @@ def from_dict(cls: type[T], data: dict[str, Any] | None, path: str = "") -> T:
     unknown = sorted(set(data) - set(fields))
     if unknown:
         where = path or cls.__name__
-        raise ValueError(f"unknown config key(s) {unknown} in {where}; allowed: {sorted(fields)}")
+        raise InputError(f"unknown config key(s) {unknown} in {where}; allowed: {sorted(fields)}")
     hints = typing.get_type_hints(cls)
     kwargs: dict[str, Any] = {}
     for name, value in data.items():
@@ -32,21 +36,66 @@ def from_dict(cls: type[T], data: dict[str, Any] | None, path: str = "") -> T:
 
 
 def _coerce(tp: Any, value: Any, path: str) -> Any:
+    """``value`` checked against the field type ``tp`` (ints become floats where a float is asked for, lists
+    become tuples); a mismatch is an :class:`InputError` naming the key, the value and the type it needs."""
     origin = typing.get_origin(tp)
     if origin in (typing.Union, types.UnionType):
-        args = [a for a in typing.get_args(tp) if a is not type(None)]
-        if value is None:
+        options = typing.get_args(tp)
+        if value is None and type(None) in options:
             return None
-        if len(args) == 1:
-            return _coerce(args[0], value, path)
+        args = [a for a in options if a is not type(None)]
+        for i, arg in enumerate(args):
+            try:
+                return _coerce(arg, value, path)
+            except InputError:
+                if i == len(args) - 1:
+                    raise
         return value
-    if dataclasses.is_dataclass(tp) and isinstance(value, dict):
-        return from_dict(tp, value, path)
-    if origin in (tuple,) and isinstance(value, (list, tuple)):
-        return tuple(value)
-    if tp is float and isinstance(value, int) and not isinstance(value, bool):
-        return float(value)
+    if dataclasses.is_dataclass(tp):
+        if isinstance(value, tp):
+            return value
+        if isinstance(value, dict):
+            return from_dict(tp, value, path)
+        raise _type_error(path, value, f"a mapping of {tp.__name__} keys")
+    if origin in (tuple, list):
+        if not isinstance(value, (list, tuple)):
+            raise _type_error(path, value, "a list")
+        args = typing.get_args(tp)
+        if origin is tuple and args and args[-1] is not Ellipsis:
+            if len(value) != len(args):
+                raise InputError(f"{path}={value!r}: expected a list of {len(args)} values, got {len(value)}")
+            items = [_coerce(a, v, f"{path}[{i}]") for i, (a, v) in enumerate(zip(args, value))]
+        else:
+            item = args[0] if args else Any
+            items = [_coerce(item, v, f"{path}[{i}]") for i, v in enumerate(value)]
+        return tuple(items) if origin is tuple else items
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise _type_error(path, value, "a mapping")
+        key_tp, value_tp = typing.get_args(tp) or (Any, Any)
+        return {_coerce(key_tp, k, f"{path} key"): _coerce(value_tp, v, f"{path}.{k}") for k, v in value.items()}
+    if tp is float:
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            return float(value)
+        raise _type_error(path, value, "a number")
+    if tp is int:
+        if isinstance(value, int) and not isinstance(value, bool):
+            return value
+        raise _type_error(path, value, "an integer")
+    if tp is bool:
+        if isinstance(value, bool):
+            return value
+        raise _type_error(path, value, "true or false")
+    if tp is str:
+        if isinstance(value, str):
+            return value
+        raise _type_error(path, value, "a string (quote it)")
     return value
+
+
+def _type_error(path: str, value: Any, expected: str) -> InputError:
+    shown = "null" if value is None else repr(value)
+    return InputError(f"{path}={shown} ({type(value).__name__}): expected {expected}")
 
 
 def to_dict(cfg: Any) -> dict[str, Any]:
@@ -57,27 +106,33 @@ def to_dict(cfg: Any) -> dict[str, Any]:
 def load_yaml(path: str | Path) -> dict[str, Any]:
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"config file not found: {path}")
-    with path.open() as f:
-        data = yaml.safe_load(f) or {}
+        raise MissingInputError(f"config file not found: {path}")
+    try:
+        with path.open() as f:
+            data = yaml.safe_load(f) or {}
+    except yaml.YAMLError as e:
+        raise InputError(f"config {path} is not valid YAML ({' '.join(str(e).split())})") from e
     if not isinstance(data, dict):
-        raise ValueError(f"config {path} must hold a mapping at top level, got {type(data).__name__}")
+        raise InputError(f"config {path} must hold a mapping at top level, got {type(data).__name__}")
     return data
 
 
 def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
     """Apply ``a.b.c=value`` overrides (values parsed as YAML) to a nested dict, in place."""
     for item in overrides:
-        if "=" not in item:
-            raise ValueError(f"override {item!r} must look like key.sub=value")
-        key, raw = item.split("=", 1)
-        node = data
+        key, eq, raw = item.partition("=")
         parts = key.split(".")
+        if not eq or not all(parts):
+            raise InputError(f"override {item!r} must look like key.sub=value")
+        node = data
         for p in parts[:-1]:
             node = node.setdefault(p, {})
             if not isinstance(node, dict):
-                raise ValueError(f"override {item!r}: {p!r} is not a mapping")
-        node[parts[-1]] = yaml.safe_load(raw)
+                raise InputError(f"override {item!r}: {p!r} is not a mapping")
+        try:
+            node[parts[-1]] = yaml.safe_load(raw)
+        except yaml.YAMLError as e:
+            raise InputError(f"override {item!r}: the value is not valid YAML ({' '.join(str(e).split())})") from e
     return data
 
 

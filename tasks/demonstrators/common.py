@@ -5,12 +5,18 @@ cannot be seeded from Python, so they are not used: with screw motions only, a d
 of its seed. A motion that cannot be planned raises :class:`PlanningFailed`, and the demonstrator reports a
 failed demo instead of silently continuing. Each motion is
 annotated with its ignore-collision flag (RLBench semantics: True for motions that are meant to make contact, such
-as a grasp approach, a push or a press) through the recorder's ``set_ignore_collision`` when there is one.
+as a grasp approach, a push or a press) through the recorder's ``set_ignore_collision`` when there is one, and
+the motions inside ``with arm.memory_decision():`` (the goal depends on the variation and the cue has been shown)
+through its ``set_memory_decision``.
+
+Every task presses its button from the same arm configuration: the arm goes home in joint space first, so the
+robot at the cue (and after it) is the same in every variation of a seed and does not give the answer away.
 """
 from __future__ import annotations
 
 import contextlib
 import io
+from typing import Callable, Sequence
 
 import numpy as np
 import sapien
@@ -40,29 +46,63 @@ class ScriptedArm:
             joint_vel_limits=joint_vel_limits, joint_acc_limits=joint_acc_limits,
         )
         self._annotate = getattr(env, "set_ignore_collision", None)
+        self._annotate_memory = getattr(env, "set_memory_decision", None)
 
     def _mark(self, ignore_collision: bool) -> None:
         if self._annotate is not None:
             self._annotate(ignore_collision)
 
+    @contextlib.contextmanager
+    def memory_decision(self):
+        """Marks the motions inside as going to a goal that depends on the variation (after the cue)."""
+        if self._annotate_memory is not None:
+            self._annotate_memory(True)
+        try:
+            yield
+        finally:
+            if self._annotate_memory is not None:
+                self._annotate_memory(False)
+
     def move(self, pose: sapien.Pose, ignore_collision: bool = False, refine_steps: int = 5) -> None:
-        self._mark(ignore_collision)
-        # mplib prints planner failures to stdout; keep demo generation's progress bar clean.
-        # The two-finger grasp is symmetric under a half turn about the approach axis: if the pose as given is
-        # out of reach along a straight line (a wrist joint limit), the flipped one usually is not.
+        self.execute(self.plan(pose), ignore_collision, refine_steps)
+
+    def plan(self, pose: sapien.Pose, start: np.ndarray | None = None) -> dict:
+        """A straight-line (screw) plan to ``pose`` from ``start`` (full qpos; default: the current one).
+
+        The two-finger grasp is symmetric under a half turn about the approach axis: both are planned and the one
+        that moves the joints least is taken (a wrist near its limit makes the other long, or impossible).
+        Choosing by the plans, not by which succeeds first, keeps nearby start configurations on one branch."""
+        if start is None:
+            start = self.solver.robot.get_qpos()[0].cpu().numpy()
         flipped = pose * sapien.Pose(q=[0.0, 0.0, 0.0, 1.0])
-        with contextlib.redirect_stdout(io.StringIO()):
-            for candidate in (pose, flipped):
-                try:
-                    plan = self.solver.move_to_pose_with_screw(candidate, dry_run=True)
-                except RuntimeError:  # mplib's time parameterization rejects degenerate paths
-                    plan = -1
-                if plan != -1:
-                    break
-        if plan == -1:
+        plans = [p for p in (self._screw(pose, start), self._screw(flipped, start)) if p is not None]
+        if not plans:
             raise PlanningFailed(f"no plan to pose p={np.round(pose.p, 3)} q={np.round(pose.q, 3)}")
+        return min(plans, key=lambda p: np.abs(p["position"][-1] - start[:7]).max() if len(p["position"]) else 0.0)
+
+    def execute(self, plan: dict, ignore_collision: bool = False, refine_steps: int = 5) -> None:
+        self._mark(ignore_collision)
         if len(plan["position"]):  # an empty plan: the arm is already there (ManiSkill's follow_path would crash)
             self.solver.follow_path(plan, refine_steps=refine_steps)
+
+    def _screw(self, pose: sapien.Pose, start: np.ndarray) -> dict | None:
+        planning_pose = self.solver._transform_pose_for_planning(pose)
+        with contextlib.redirect_stdout(io.StringIO()):  # mplib prints planner failures to stdout
+            try:
+                result = self.solver.planner.plan_screw(
+                    np.concatenate([planning_pose.p, planning_pose.q]), start,
+                    time_step=self.base_env.control_timestep, use_point_cloud=self.solver.use_point_cloud)
+            except RuntimeError:  # mplib's time parameterization rejects degenerate paths
+                return None
+        return result if result["status"] == "Success" else None
+
+    def failed(self, error: PlanningFailed) -> bool:
+        """Report a planning failure to the recorder (``note_failure``: the step and the planner's message, kept in
+        the seed's failure record) and return False, the demonstrator's answer."""
+        note = getattr(self.env, "note_failure", None)
+        if note is not None:
+            note(str(error))
+        return False
 
     def go_home(self, max_joint_speed: float = 1.0, settle_steps: int = 5) -> None:
         """Move the arm back to its rest configuration by smooth joint-space interpolation (free-space motion)."""
@@ -91,11 +131,40 @@ class ScriptedArm:
     def top_down_pose(self, center, closing=(0.0, 1.0, 0.0)) -> sapien.Pose:
         return self.grasp_pose(TOP_DOWN, closing, center)
 
-    def press(self, top: np.ndarray, depth: float, hover: float = 0.10) -> None:
-        """Close the gripper, hover over ``top`` and push ``depth`` below it; the next motion lifts off."""
+    def hover_and_descend(self, hover_at: Callable[[float], sapien.Pose], hovers: Sequence[float],
+                          goal: sapien.Pose, hover_ignore_collision: bool = False) -> None:
+        """Move to ``hover_at(h)`` and descend straight to ``goal`` (a contact motion: ignore-collision), for the
+        first height ``h`` of ``hovers`` from which both plan.
+
+        Both motions are planned before either runs (the descent from where the hover motion ends): a straight
+        descent can fail from one hover configuration (a joint limit on the way) and work from another, and trying
+        heights only on paper leaves no trace of the failed ones in the demo.
+        """
+        failure: PlanningFailed | None = None
+        for height in hovers:
+            try:
+                hover = self.plan(hover_at(height))
+                start = self.solver.robot.get_qpos()[0].cpu().numpy()
+                if len(hover["position"]):
+                    start = np.r_[hover["position"][-1], start[7:]]
+                descent = self.plan(goal, start)
+            except PlanningFailed as e:
+                failure = e
+                continue
+            self.execute(hover, hover_ignore_collision)
+            self.execute(descent, ignore_collision=True)
+            return
+        raise PlanningFailed(f"no straight descent to p={np.round(goal.p, 3)} from hovers {list(hovers)}: {failure}")
+
+    def press(self, top: np.ndarray, depth: float, hovers: Sequence[float] = (0.10, 0.07, 0.13)) -> None:
+        """Go home, close the gripper, hover over ``top`` and push ``depth`` below it; the next motion lifts off.
+
+        Starting from the rest configuration makes the press (the memory cue) the same joint motion whatever
+        the arm did before it."""
+        self.go_home()
         self.close_gripper()
-        self.move(self.top_down_pose(top + np.array([0.0, 0.0, hover])))
-        self.move(self.top_down_pose(top - np.array([0.0, 0.0, depth])), ignore_collision=True)
+        self.hover_and_descend(lambda h: self.top_down_pose(top + np.array([0.0, 0.0, h])), hovers,
+                               self.top_down_pose(top - np.array([0.0, 0.0, depth])))
 
 
 def reset_for_demo(env, seed: int, variation: int | None):

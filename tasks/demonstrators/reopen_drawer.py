@@ -39,13 +39,14 @@ def solve(env, seed: int, variation: int | None = None) -> bool:
         # Back home, then turn the hand horizontal in front of the cabinet: one straight screw motion from above
         # the button to the shut handle would pass a wrist joint limit.
         arm.go_home()
-        arm.move(arm.grasp_pose(APPROACH, CLOSING, handle - (OPEN_Q + PRE_GRASP) * APPROACH))
-        arm.move(arm.grasp_pose(APPROACH, CLOSING, handle - PRE_GRASP * APPROACH))
-        arm.move(arm.grasp_pose(APPROACH, CLOSING, handle), ignore_collision=True)
-        arm.close_gripper()
-        pulled = handle - OPEN_Q * APPROACH
-        arm.move(arm.grasp_pose(APPROACH, CLOSING, pulled), ignore_collision=True)
-        arm.open_gripper()
-    except PlanningFailed:
-        return False
+        with arm.memory_decision():
+            arm.move(arm.grasp_pose(APPROACH, CLOSING, handle - (OPEN_Q + PRE_GRASP) * APPROACH))
+            arm.move(arm.grasp_pose(APPROACH, CLOSING, handle - PRE_GRASP * APPROACH))
+            arm.move(arm.grasp_pose(APPROACH, CLOSING, handle), ignore_collision=True)
+            arm.close_gripper()
+            pulled = handle - OPEN_Q * APPROACH
+            arm.move(arm.grasp_pose(APPROACH, CLOSING, pulled), ignore_collision=True)
+            arm.open_gripper()
+    except PlanningFailed as e:
+        return arm.failed(e)
     return final_success(env)

@@ -36,8 +36,9 @@ class DemoRecorder(gymnasium.Wrapper):
     The demonstrator calls ``reset(seed=..., options={'variation': k})`` on it and drives it with ``step``
     (e.g. through ``PandaArmMotionPlanningSolver(recorder, ...)``). Recorded per state: the full
     ``env.unwrapped.get_state_dict()`` (tasks add their non-sim state there), qpos, qvel, tcp pose, the
-    gripper command and the info flags; per action: the action and the current ignore-collision
-    annotation (set with ``set_ignore_collision`` before each motion segment).
+    gripper command and the info flags; per action: the action and the current annotations: ignore-collision
+    (``set_ignore_collision``, before each motion segment) and memory decision (``set_memory_decision``: the
+    motion's goal depends on the episode's variation and comes after the cue).
 
     Every reset rebuilds the scene (``options["reconfigure"] = True``): PhysX keeps contact caches across
     plain resets, so without it a demo would depend (at the 1e-6 level, growing through contacts) on the
@@ -58,15 +59,23 @@ class DemoRecorder(gymnasium.Wrapper):
     def clear(self) -> None:
         """Forget the current record (the next reset starts a new one)."""
         self._ignore_collision = False
+        self._memory_decision = False
+        self.failure: tuple[int, str] | None = None
         self._reset_kwargs: dict | None = None
         self._states: list[dict] = []
         self._actions: list[np.ndarray] = []
         self._flags: list[bool] = []
+        self._memory_flags: list[bool] = []
         self._terminated: list[bool] = []
         self._truncated: list[bool] = []
         self._robot: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self._infos: list[dict[str, np.ndarray]] = []
         self._info_keys: tuple[str, ...] = ()
+
+    @property
+    def num_steps(self) -> int:
+        """Actions recorded since the last reset."""
+        return len(self._actions)
 
     @property
     def has_record(self) -> bool:
@@ -76,6 +85,14 @@ class DemoRecorder(gymnasium.Wrapper):
     def set_ignore_collision(self, flag: bool) -> None:
         """Mark the following actions as part of a motion that may ignore collisions (RVT's flag)."""
         self._ignore_collision = bool(flag)
+
+    def note_failure(self, message: str) -> None:
+        """The demonstrator gives up here: keep the step and its reason (``failure``) for the failure record."""
+        self.failure = (self.num_steps, str(message))
+
+    def set_memory_decision(self, flag: bool) -> None:
+        """Mark the following actions as moving to a goal that depends on the variation (after the cue)."""
+        self._memory_decision = bool(flag)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         if seed is None:
@@ -95,6 +112,7 @@ class DemoRecorder(gymnasium.Wrapper):
         action_np = action.detach().cpu().numpy() if isinstance(action, torch.Tensor) else np.asarray(action)
         self._actions.append(action_np.reshape(-1).astype(np.float32))
         self._flags.append(self._ignore_collision)
+        self._memory_flags.append(self._memory_decision)
         self._terminated.append(bool(np.asarray(terminated).reshape(-1)[0]))
         self._truncated.append(bool(np.asarray(truncated).reshape(-1)[0]))
         self._record_state(info)
@@ -139,6 +157,7 @@ class DemoRecorder(gymnasium.Wrapper):
             tcp_pose=tcp,
             gripper_open=gripper_open,
             ignore_collision=np.asarray(self._flags, dtype=bool),
+            memory_decision=np.asarray(self._memory_flags, dtype=bool),
             terminated=np.asarray(self._terminated, dtype=bool),
             truncated=np.asarray(self._truncated, dtype=bool),
             info=stack_nested(self._infos) if self._info_keys else {},

@@ -48,6 +48,15 @@ BUTTON_PRESS_DEPTH = 0.003
 BUTTON_REGION = ((-0.12, 0.10), (-0.34, -0.24))
 
 
+_VARIATION_STREAM = 0x7A1A  # keys the variation draw of an unforced reset apart from other seed-keyed draws
+
+
+def balanced_variation(seed: int, num_variations: int) -> int:
+    """The variation ``tasks.generate`` and ``eval`` give episode ``seed`` by default: they cycle, so any run of
+    consecutive seeds covers the variations evenly (10 of each of 3 in 30 seeds)."""
+    return int(seed) % int(num_variations)
+
+
 def build_button(scene, name: str = "button", scale: float = 1.0) -> Articulation:
     """A spring-return push button: a fixed base and a cap on a vertical prismatic joint held up by a drive.
 
@@ -227,11 +236,16 @@ class MemoryBenchEnv(BaseEnv):
         self._perturbation.initialize_episode(self)
 
     def _choose_variation(self, env_idx: torch.Tensor, options: dict) -> torch.Tensor:
-        # Always draw from the episode RNG, so the rest of the scene for a seed is the same whichever way the
-        # variation is chosen.
-        drawn = self._batched_episode_rng[env_idx].randint(0, self.NUM_VARIATIONS)
+        # Always take one draw from the episode RNG, so the rest of the scene for a seed is the same whichever way
+        # the variation is chosen. The variation itself comes from a generator keyed by the seed: the first draws
+        # of RandomState(seed) are correlated across consecutive seeds (1,000,000-1,000,009 drew the same
+        # ReopenDrawer variation nine times).
+        self._batched_episode_rng[env_idx].randint(0, self.NUM_VARIATIONS)
         requested = (options or {}).get("variation")
         if requested is None:
+            seeds = np.asarray(self._episode_seed).reshape(-1)[np.asarray(torch.as_tensor(env_idx).cpu()).reshape(-1)]
+            drawn = [np.random.default_rng([int(s) % 2**63, _VARIATION_STREAM]).integers(self.NUM_VARIATIONS)
+                     for s in seeds]
             return torch.as_tensor(np.asarray(drawn).reshape(len(env_idx)), dtype=torch.long, device=self.device)
         array = np.asarray(requested).reshape(-1)
         if array.dtype.kind not in "iu" or array.size == 0 or array.min() < 0 or array.max() >= self.NUM_VARIATIONS:
@@ -247,6 +261,14 @@ class MemoryBenchEnv(BaseEnv):
         return values.clone()
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
+        raise NotImplementedError
+
+    def variation_anchors(self) -> torch.Tensor:
+        """(num_envs, NUM_VARIATIONS, 3) world point of what must be remembered, for each variation.
+
+        After the cue, a goal that depends on the variation moves with it: the goal ``p`` of variation ``v`` is
+        ``p + anchors[j] - anchors[v]`` in variation ``j``. Open-loop evaluation scores a memory decision by which
+        of these versions a prediction lies nearest."""
         raise NotImplementedError
 
     # ------------------------------------------------------------------ success
@@ -311,6 +333,13 @@ def tensor_from_choices(choices: Sequence[Sequence[float]], index: torch.Tensor,
     """Pick rows of a constant table by a (B,) long index: (B, D) float tensor."""
     table = torch.as_tensor(np.asarray(choices, dtype=np.float32), device=device)
     return table[index]
+
+
+def points_on_table(xy_choices: Sequence[Sequence[float]], z: float, num_envs: int, device) -> torch.Tensor:
+    """(num_envs, N, 3): the N table positions ``xy_choices`` at height ``z``, the same in every env."""
+    xy = torch.as_tensor(np.asarray(xy_choices, dtype=np.float32), device=device)
+    points = torch.cat([xy, torch.full((len(xy), 1), float(z), device=device)], dim=1)
+    return points.expand(num_envs, -1, -1).clone()
 
 
 # ---------------------------------------------------------------------- blocks and patches (PutBlockBack, RearrangeBlock)

@@ -12,7 +12,7 @@ import torch
 from mani_skill.utils.registration import register_env
 
 from tasks.memorybench.base import (MemoryBenchEnv, build_block, build_patch, left_spot, on_spot, place_blocks,
-                                    tensor_from_choices)
+                                    points_on_table, tensor_from_choices)
 
 CENTER_XY = (0.02, 0.10)
 PATCH_OFFSET = 0.13
@@ -49,6 +49,10 @@ class PutBlockBackEnv(MemoryBenchEnv):
 
     def center_xy(self) -> torch.Tensor:
         return torch.tensor(CENTER_XY, device=self.device).expand(self.num_envs, 2)
+
+    def variation_anchors(self) -> torch.Tensor:
+        """(num_envs, V, 3): the block's place on each patch (where it goes back after the cue)."""
+        return points_on_table(PATCH_XY, self.block_half("block"), self.num_envs, self.device)
 
     def _subgoal_conditions(self) -> dict[str, torch.Tensor]:
         return dict(

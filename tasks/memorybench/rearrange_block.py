@@ -14,7 +14,7 @@ import torch
 from mani_skill.utils.registration import register_env
 
 from tasks.memorybench.base import (MemoryBenchEnv, build_block, build_patch, left_spot, on_spot, place_blocks,
-                                    tensor_from_choices)
+                                    points_on_table, tensor_from_choices)
 
 CENTER_XY = (0.02, 0.10)
 PATCH_XY = ((0.02, -0.04), (0.02, 0.24))
@@ -51,6 +51,10 @@ class RearrangeBlockEnv(MemoryBenchEnv):
 
     def center_xy(self) -> torch.Tensor:
         return torch.tensor(CENTER_XY, device=self.device).expand(self.num_envs, 2)
+
+    def variation_anchors(self) -> torch.Tensor:
+        """(num_envs, V, 3): the block's place on each patch (the unmoved block is picked there after the cue)."""
+        return points_on_table(PATCH_XY, self.block_half("patch_block"), self.num_envs, self.device)
 
     def _subgoal_conditions(self) -> dict[str, torch.Tensor]:
         return dict(

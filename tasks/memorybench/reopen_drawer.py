@@ -151,14 +151,18 @@ class ReopenDrawerEnv(MemoryBenchEnv):
         others_shut = ((q < CLOSED_BELOW + 0.03) | ~others).all(dim=1)
         return super()._task_success(latched) & others_shut
 
-    def handle_position(self, k: int) -> torch.Tensor:
-        """(num_envs, 3) world position of the centre of drawer ``k``'s handle bar."""
+    def handle_position(self, k: int, shut: bool = False) -> torch.Tensor:
+        """(num_envs, 3) world position of the centre of drawer ``k``'s handle bar (as it is now, or when shut)."""
         if not 0 <= k < NUM_DRAWERS:
             raise ValueError(f"drawer index {k} out of range: allowed 0..{NUM_DRAWERS - 1}")
-        q = self.drawer_qpos()[:, k]
+        q = self.drawer_qpos()[:, k] if not shut else torch.zeros(self.num_envs, device=self.device)
         scale = self.object_scale("cabinet")
         p = torch.zeros(self.num_envs, 3, device=self.device)
         p[:, 0] = CABINET_X
         p[:, 1] = CABINET_FRONT_Y - HANDLE_STANDOFF * scale - q
         p[:, 2] = drawer_center_z(k, scale)
         return p
+
+    def variation_anchors(self) -> torch.Tensor:
+        """(num_envs, 3, 3): each drawer's handle when shut (what is reopened after the cue)."""
+        return torch.stack([self.handle_position(k, shut=True) for k in range(NUM_DRAWERS)], dim=1)

@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# One MemoryBench task at CPU scale, end to end: demos (train, validation, test) -> stage 1 (SAM2Act) -> stage 2
+# (SAM2Act+) -> open-loop metrics and closed-loop evaluation of both on the test seeds.
+#   bash scripts/reproduce_task.sh ReopenDrawer-v1
+# Every step resumes or skips what is done, so the script can be stopped and run again. Sizes come from the
+# environment (the Makefile's reproduce and demo targets set them):
+set -euo pipefail
+cd "$(dirname "$0")/.."
+TASK=${1:?usage: reproduce_task.sh <task id>}
+PY=${PY:-.venv/bin/python}
+OUT=${REPRO_OUT:-runs/memorybench}/$TASK
+DATA=${REPRO_DATA:-data/memorybench}
+TRAIN_EPISODES=${REPRO_TRAIN_EPISODES:-20}       # training demos, seeds 0..N-1
+VAL_EPISODES=${REPRO_VAL_EPISODES:-9}            # in-training open-loop metrics, seeds from 900000
+TEST_EPISODES=${REPRO_TEST_EPISODES:-30}         # measured only: seeds from 1000000, variations cycled
+STAGE1_STEPS=${REPRO_STAGE1_STEPS:-3000}
+STAGE2_STEPS=${REPRO_STAGE2_STEPS:-2000}
+EVAL_EVERY=${REPRO_EVAL_EVERY:-500}
+WORKERS=${REPRO_WORKERS:-1}
+
+$PY -m tasks.generate --task "$TASK" --episodes "$TRAIN_EPISODES" --out "$DATA/train" --workers "$WORKERS"
+$PY -m tasks.generate --task "$TASK" --episodes "$VAL_EPISODES" --seed-start 900000 --obs-every 100000 \
+    --out "$DATA/val" --workers "$WORKERS"
+$PY -m tasks.generate --task "$TASK" --episodes "$TEST_EPISODES" --seed-start 1000000 --obs-every 100000 \
+    --out "$DATA/test" --workers "$WORKERS"
+
+COMMON=(data.tasks="[$TASK]" data.demos="$DATA/train" data.replay="$DATA/replay/$TASK"
+        data.eval_demos="$DATA/val" run.eval_every="$EVAL_EVERY")
+$PY -m trainer.stage1 --config configs/train/stage1_cpu.yaml "${COMMON[@]}" run.dir="$OUT/stage1" \
+    run.steps="$STAGE1_STEPS"
+$PY -m trainer.stage2 --config configs/train/stage2_cpu.yaml "${COMMON[@]}" run.dir="$OUT/stage2" \
+    run.steps="$STAGE2_STEPS" init="$OUT/stage1/checkpoints/last.pt"
+
+for policy in sam2act:stage1 sam2act_plus:stage2; do
+    name=${policy%%:*}
+    ckpt="$OUT/${policy##*:}/checkpoints/last.pt"
+    $PY -m eval.offline --checkpoint "$ckpt" --demos "$DATA/test" --tasks "$TASK" --out "$OUT/offline_$name"
+    $PY -m eval --checkpoint "$ckpt" --tasks "$TASK" --episodes "$TEST_EPISODES" --out "$OUT/eval_$name"
+done

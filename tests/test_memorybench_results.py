@@ -1,0 +1,64 @@
+"""eval.memorybench: the published table is assembled from a reproduce run's eval, offline and training records."""
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from eval import memorybench
+
+
+def _write(path, data) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data))
+
+
+def _closed_loop(task: str, successes: list[bool]) -> dict:
+    episodes = [{"task": task, "seed": 1_000_000 + i, "variation": i % 3, "success": s, "keyframes": 12,
+                 "planning_failures": 0, "seconds": 1.0,
+                 "subgoals": {"closed": True, "button_pressed": True, "reopened": s, "success": s}}
+                for i, s in enumerate(successes)]
+    per_variation = {str(v): sum(e["success"] for e in episodes if e["variation"] == v) / 2 for v in range(3)}
+    return {"tasks": {task: {"episodes": len(episodes), "successes": sum(successes),
+                             "success_rate": sum(successes) / len(successes), "per_variation": per_variation}},
+            "episodes": {task: episodes}}
+
+
+def _offline(task: str, accuracy: float) -> dict:
+    return {"tasks": {task: {"episodes": 6, "overall": {"fine_cm": {"median": 0.8, "within_2cm": 0.9},
+                                                        "gripper_acc": 0.97},
+                             "memory_decision": {"accuracy": accuracy, "count": 6, "chance": 0.3333}}}}
+
+
+def test_the_table_puts_both_policies_side_by_side(tmp_path, capsys):
+    task = "ReopenDrawer-v1"
+    runs = tmp_path / "runs"
+    _write(runs / task / "eval_sam2act/none/results.json", _closed_loop(task, [True, False, False, True, False, False]))
+    _write(runs / task / "eval_sam2act_plus/none/results.json", _closed_loop(task, [True] * 6))
+    _write(runs / task / "offline_sam2act/offline.json", _offline(task, 0.3333))
+    _write(runs / task / "offline_sam2act_plus/offline.json", _offline(task, 1.0))
+    _write(runs / task / "stage1/summary.json", {"steps": 3000, "seconds": 2700.0, "steps_per_second": 1.1})
+    (runs / "PutBlockBack-v1").mkdir()  # not run yet: left out
+
+    assert memorybench.main(["--runs", str(runs), "--out", str(tmp_path / "results/memorybench_cpu")]) == 0
+    table = json.loads((tmp_path / "results/memorybench_cpu.json").read_text())
+    assert list(table) == [task]
+    plain, plus = table[task]["sam2act"], table[task]["sam2act_plus"]
+    assert plain["success"] == pytest.approx(2 / 6) and plus["success"] == 1.0 and plus["episodes"] == 6
+    assert plain["memory_decision"] == 0.3333 and plus["memory_decision"] == 1.0
+    assert plain["subgoals"] == {"closed": 1.0, "button_pressed": 1.0, "reopened": pytest.approx(2 / 6, abs=1e-4)}
+    assert plain["training"]["steps"] == 3000 and plus["training"] is None
+    md = (tmp_path / "results/memorybench_cpu.md").read_text()
+    assert "| ReopenDrawer-v1 | SAM2Act+ | **100** of 6 (84) |" in md and "(48)" in md
+    assert "SAM2Act+" in capsys.readouterr().out
+
+
+def test_missing_runs_are_one_clear_line(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        memorybench.main(["--runs", str(tmp_path / "nothing")])
+    assert exit_info.value.code == 2
+    assert "is not a folder" in capsys.readouterr().err
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(SystemExit):
+        memorybench.main(["--runs", str(tmp_path / "empty")])
+    assert "holds no task with closed-loop results" in capsys.readouterr().err

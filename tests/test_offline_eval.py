@@ -1,0 +1,291 @@
+"""Open-loop (teacher-forced) metrics: exact predictions score perfectly, a constant one scores the memory decision
+at chance, `python -m eval.offline` writes its report and names bad input, and the trainers log `eval/` scalars
+every run.eval_every steps without changing training (also across a crash and resume)."""
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+import eval.offline as offline
+import trainer.batch
+import trainer.stage1 as stage1
+from eval.offline import load_eval_episodes, offline_metrics, scalar_metrics
+from sam2act_ms.data.demos import iter_episodes
+from sam2act_ms.models.policy import KeyframePrediction
+from trainer.common import DataConfig, OptimConfig, RunConfig, load_checkpoint
+
+REPO = Path(__file__).resolve().parents[1]
+TASKS = ["ReopenDrawer-v1", "PutBlockBack-v1"]
+VARIATIONS = {"ReopenDrawer-v1": 3, "PutBlockBack-v1": 4}
+
+
+def has_memory_fields(episode) -> bool:
+    return (getattr(episode.keyframes, "memory_decision", None) is not None
+            and episode.meta.get("variation_anchors") is not None)
+
+
+def with_memory_fields(episode):
+    """The episode with its recorded memory_decision / variation_anchors, or (demos made before these fields
+    existed) synthetic ones: the second half of the keyframes marked, anchors 10 cm apart along y."""
+    if has_memory_fields(episode) and np.asarray(episode.keyframes.memory_decision).any():
+        return episode
+    episode = copy.copy(episode)
+    episode.keyframes = copy.copy(episode.keyframes)
+    k = len(episode.keyframes)
+    episode.keyframes.memory_decision = np.arange(k) >= k // 2
+    v = VARIATIONS[episode.trajectory.env_id]
+    episode.meta = {**episode.meta, "variation_anchors": [[0.1, -0.15 + 0.1 * j, 0.05] for j in range(v)],
+                    "variation": int(episode.meta.get("variation") or 0) % v}
+    return episode
+
+
+def as_variation(episode, j: int):
+    """A copy of ``episode`` recorded in variation ``j``: its variation-dependent labels moved by the anchors."""
+    anchors = np.asarray(episode.meta["variation_anchors"], np.float64)
+    shift = anchors[j] - anchors[int(episode.meta["variation"])]
+    kf = copy.copy(episode.keyframes)
+    kf.tcp_pose = kf.tcp_pose.copy()
+    kf.tcp_pose[np.asarray(kf.memory_decision, bool), :3] += shift
+    return dataclasses.replace(episode, keyframes=kf, meta={**episode.meta, "variation": j})
+
+
+class Oracle:
+    """Predicts each step's label exactly (coarse and fine), episode after episode in the order evaluated."""
+
+    def __init__(self, episodes):
+        self.queue = list(episodes)
+        self.resets = 0
+
+    def reset(self) -> None:
+        self.resets += 1
+        self.episode = self.queue.pop(0) if self.queue else None
+        self.k = 0
+
+    def predict_keyframe(self, obs, instruction):
+        assert obs["agent"]["qpos"].shape[0] == 1 and instruction == self.episode.meta["instruction"]
+        assert torch.is_tensor(obs["sensor_data"]["front"]["rgb"]) and obs["sensor_data"]["front"]["rgb"].ndim == 4
+        kf, k = self.episode.keyframes, self.k
+        self.k += 1
+        pose = torch.from_numpy(kf.tcp_pose[k:k + 1]).float()
+        return KeyframePrediction(pose[:, :3], pose[:, 3:], torch.tensor([bool(kf.gripper_open[k])]),
+                                  torch.tensor([bool(kf.ignore_collision[k])]), pose[:, :3].clone())
+
+
+class Constant:
+    """Always the same point and pose; only ``predict`` (no coarse point reported)."""
+
+    def __init__(self, point):
+        self.point = torch.tensor([point], dtype=torch.float32)
+
+    def reset(self) -> None:
+        pass
+
+    def predict(self, obs, instruction):
+        return self.point, torch.tensor([[0.0, 1.0, 0.0, 0.0]]), torch.tensor([True]), torch.tensor([False])
+
+
+@pytest.fixture(scope="module", autouse=True)
+def one_thread():
+    """The CPU-scale network at batch 1 gains nothing from a second thread, and loses much on a shared machine."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+@pytest.fixture(scope="module")
+def episodes(memorybench_demos):
+    return load_eval_episodes(memorybench_demos, TASKS)
+
+
+def test_exact_predictions_score_perfectly(episodes):
+    marked = [with_memory_fields(e) for e in episodes]
+    oracle = Oracle(marked)
+    result = offline_metrics(oracle, marked)
+    assert oracle.resets == len(marked) + 1  # one per episode, and left reset
+    assert list(result["tasks"]) == TASKS
+    for task, r in result["tasks"].items():
+        task_episodes = [e for e in marked if e.trajectory.env_id == task]
+        assert r["episodes"] == len(task_episodes) and r["seeds"] == [e.seed for e in task_episodes]
+        o = r["overall"]
+        assert o["count"] == sum(len(e.keyframes) for e in task_episodes)
+        for branch in ("coarse_cm", "fine_cm"):
+            assert o[branch]["median"] < 1e-4 and o[branch]["within_1cm"] == 1.0
+        assert o["rotation_deg"]["median"] < 0.1
+        assert o["gripper_acc"] == 1.0 and o["collision_acc"] == 1.0
+        m = r["memory_decision"]
+        expected = sum(int(e.keyframes.memory_decision.any()) for e in task_episodes)  # the first decision of each
+        assert m["accuracy"] == 1.0 and m["count"] == expected > 0 and m["reason"] is None
+        assert m["chance"] == pytest.approx(1 / len(task_episodes[0].meta["variation_anchors"]), abs=1e-4)
+        assert [row["index"] for row in r["per_keyframe"]] == list(range(max(len(e.keyframes) for e in
+                                                                            task_episodes)))
+        assert all(row["fine_cm"]["within_1cm"] == 1.0 for row in r["per_keyframe"])
+    scalars = scalar_metrics(result)
+    assert scalars["ReopenDrawer-v1/within_2cm"] == 1.0 and scalars["PutBlockBack-v1/memory_decision"] == 1.0
+
+
+def test_a_constant_prediction_decides_at_chance_over_balanced_variations(episodes):
+    balanced = []
+    for episode in map(with_memory_fields, episodes):
+        v = len(episode.meta["variation_anchors"])
+        balanced += [as_variation(episode, j) for j in range(v)]
+    result = offline_metrics(Constant([0.031, -0.047, 0.213]), balanced)
+    for task, r in result["tasks"].items():
+        m = r["memory_decision"]
+        v = len(next(e for e in balanced if e.trajectory.env_id == task).meta["variation_anchors"])
+        assert m["count"] > 0 and m["count"] % v == 0
+        assert m["accuracy"] == pytest.approx(1 / v, abs=1e-4) and m["chance"] == pytest.approx(1 / v, abs=1e-4)
+        assert r["overall"]["coarse_cm"] is None  # a policy without predict_keyframe reports no coarse point
+        assert r["overall"]["fine_cm"]["median"] > 1.0
+
+
+def test_episodes_without_memory_fields_are_skipped_with_the_reason(episodes):
+    old = copy.copy(episodes[0])
+    old.keyframes = copy.copy(old.keyframes)
+    old.keyframes.memory_decision = None  # demos written before the field existed
+    old.meta = {k: v for k, v in old.meta.items() if k != "variation_anchors"}
+    m = offline_metrics(Oracle([old]), [old])["tasks"][old.trajectory.env_id]["memory_decision"]
+    assert m["accuracy"] is None and m["count"] == 0 and m["skipped_episodes"] == 1
+    assert "memory_decision is missing" in m["reason"]
+    assert "memory_decision" not in scalar_metrics({"tasks": {"t": {"overall": {
+        "gripper_acc": 1.0, "collision_acc": 1.0, "fine_cm": None, "coarse_cm": None, "rotation_deg": None},
+        "memory_decision": m}}})
+
+
+# --------------------------------------------------------------------------------------------------- trainer
+def stage1_config(demos: Path, run_dir: Path, steps: int, eval_every: int) -> stage1.Stage1Config:
+    return stage1.Stage1Config(
+        model=str(REPO / "configs/model/sam2act_cpu.yaml"), batch_size=2,
+        data=DataConfig(demos=str(demos), tasks=TASKS, replay=str(run_dir.parent / "replay"), starts_every=20,
+                        eval_demos=str(demos) if eval_every else None, eval_episodes=1),
+        optim=OptimConfig(lr_per_sample=2.5e-4, warmup_steps=1),
+        run=RunConfig(dir=str(run_dir), steps=steps, log_every=1, image_every=0, checkpoint_every=1,
+                      eval_every=eval_every, device="cpu"))
+
+
+def lines(run_dir: Path, prefix: str) -> list[dict]:
+    rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+    return [r for r in rows if any(k.startswith(prefix) for k in r if k != "step")]
+
+
+@pytest.fixture(scope="module")
+def eval_run(memorybench_demos, tmp_path_factory):
+    """2 stage-1 steps with the open-loop metrics after each."""
+    run_dir = tmp_path_factory.mktemp("offline") / "with_eval"
+    stage1.train(stage1_config(memorybench_demos, run_dir, 2, eval_every=1))
+    return run_dir
+
+
+def test_training_logs_eval_scalars_and_trains_as_without_them(eval_run, memorybench_demos, tmp_path, monkeypatch):
+    evals = lines(eval_run, "eval/")
+    assert [r["step"] for r in evals] == [1, 2]
+    keys = {"fine_cm_median", "within_2cm", "gripper_acc", "coarse_cm_median", "rotation_deg_median"}
+    if has_memory_fields(next(iter_episodes(memorybench_demos / TASKS[0], load_observations=False))):
+        keys.add("memory_decision")
+    for task in TASKS:
+        assert {f"eval/{task}/{k}" for k in keys} <= set(evals[0])
+    assert 0.0 <= evals[-1]["eval/ReopenDrawer-v1/within_2cm"] <= 1.0
+    assert json.loads((eval_run / "summary.json").read_text())["eval"] == {k.removeprefix("eval/"): v for k, v in
+                                                                          evals[-1].items() if k != "step"}
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    tags = EventAccumulator(str(eval_run / "tensorboard")).Reload().Tags()["scalars"]
+    assert "eval/PutBlockBack-v1/fine_cm_median" in tags
+
+    plain = tmp_path / "plain"
+    stage1.train(stage1_config(memorybench_demos, plain, 2, eval_every=0))
+    assert lines(plain, "eval/") == [] and lines(plain, "train/") == lines(eval_run, "train/")
+    a, b = load_checkpoint(plain / "checkpoints/last.pt")["model"], load_checkpoint(eval_run / "checkpoints/last.pt")
+    assert all(torch.equal(a[k], b["model"][k]) for k in a)
+
+    resumed = tmp_path / "resumed"  # a crash in step 2, after step 1's metrics and checkpoint, then a resume
+    real_batch = trainer.batch.model_batch
+    calls = []
+
+    def crash_in_step_2(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise RuntimeError("simulated crash")
+        return real_batch(*args, **kwargs)
+
+    monkeypatch.setattr(stage1, "model_batch", crash_in_step_2)
+    with pytest.raises(RuntimeError, match="simulated crash"):
+        stage1.train(stage1_config(memorybench_demos, resumed, 2, eval_every=1))
+    monkeypatch.setattr(stage1, "model_batch", real_batch)
+    stage1.train(stage1_config(memorybench_demos, resumed, 2, eval_every=1))
+    assert (resumed / "metrics.jsonl").read_text() == (eval_run / "metrics.jsonl").read_text()
+    c = load_checkpoint(resumed / "checkpoints/last.pt")["model"]
+    assert all(torch.equal(c[k], b["model"][k]) for k in c)
+
+
+def test_stage2_evaluates_the_sam2act_plus(eval_run, memorybench_demos, tmp_path):
+    import trainer.stage2 as stage2
+
+    base = stage1_config(memorybench_demos, tmp_path / "s2", 1, eval_every=1)
+    data = dataclasses.replace(base.data, replay=str(eval_run.parent / "replay"))
+    stage2.train(stage2.Stage2Config(model=str(REPO / "configs/model/sam2act_plus_cpu.yaml"),
+                                     init=str(eval_run / "checkpoints/last.pt"), window=2, data=data,
+                                     optim=OptimConfig(warmup_steps=1), run=base.run))
+    evals = lines(tmp_path / "s2", "eval/")
+    assert [r["step"] for r in evals] == [1] and "eval/ReopenDrawer-v1/fine_cm_median" in evals[0]
+    from trainer.common import Dist, offline_evaluator
+
+    cpu = Dist(0, 1, torch.device("cpu"))
+    with pytest.raises(ValueError, match="run.eval_every=1 needs data.eval_demos"):
+        offline_evaluator(None, [], dataclasses.replace(base, data=dataclasses.replace(base.data, eval_demos=None)),
+                          cpu)
+    with pytest.raises(FileNotFoundError, match="holds no episodes of RearrangeBlock-v1"):
+        offline_evaluator(None, [], dataclasses.replace(base, data=dataclasses.replace(
+            base.data, tasks=["RearrangeBlock-v1"])), cpu)
+
+
+# --------------------------------------------------------------------------------------------------- CLI
+def test_cli_writes_the_report_and_names_bad_input(eval_run, memorybench_demos, tmp_path, capsys):
+    out = tmp_path / "offline"
+    checkpoint = eval_run / "checkpoints/last.pt"
+    assert offline.main(["--checkpoint", str(checkpoint), "--demos", str(memorybench_demos), "--episodes", "1",
+                         "--out", str(out)]) == 0
+    report = json.loads((out / "offline.json").read_text())
+    assert report["checkpoint"]["stage"] == "stage1" and report["checkpoint"]["step"] == 2
+    assert list(report["tasks"]) == TASKS and report["episodes_per_task"] == 1  # the checkpoint's tasks
+    for task, r in report["tasks"].items():
+        assert r["episodes"] == 1
+        assert set(r["overall"]) == {"count", "coarse_cm", "fine_cm", "rotation_deg", "gripper_acc", "collision_acc"}
+        for branch in ("coarse_cm", "fine_cm"):
+            assert set(r["overall"][branch]) == {"mean", "median", "within_1cm", "within_2cm", "within_5cm"}
+            assert r["overall"][branch]["median"] >= 0
+        assert len(r["per_keyframe"]) == r["overall"]["count"]  # one episode: one step per chain position
+        assert {"accuracy", "count", "chance", "reason"} <= set(r["memory_decision"])
+    markdown = (out / "offline.md").read_text()
+    assert markdown.startswith("# Open-loop (teacher-forced) metrics") and "## PutBlockBack-v1 per keyframe" in markdown
+    capsys.readouterr()
+
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    for argv, named in (
+            (["--checkpoint", str(tmp_path / "nope.pt"), "--demos", str(memorybench_demos)], "nope.pt"),
+            (["--checkpoint", str(checkpoint), "--demos", str(empty)], "holds no <task>/episodes/"),
+            (["--checkpoint", str(checkpoint), "--demos", str(memorybench_demos), "--tasks", "Fog-v1"],
+             "it holds episodes of PutBlockBack-v1, ReopenDrawer-v1")):
+        with pytest.raises(SystemExit) as exc:
+            offline.main([*argv, "--out", str(out)])
+        assert exc.value.code == 2
+        err = capsys.readouterr().err
+        assert named in err and err.strip().splitlines()[-1].startswith("python -m eval.offline: error:")
+
+
+def test_eval_settings_never_block_a_resume():
+    from sam2act_ms.utils.config import to_dict
+    from trainer.common import compare_configs
+
+    cfg = stage1_config(Path("demos"), Path("runs/x"), 2, eval_every=5)
+    saved = to_dict(cfg)
+    del saved["run"]["eval_every"], saved["data"]["eval_demos"], saved["data"]["eval_episodes"]  # an older run
+    assert compare_configs(saved, cfg) == []
+    assert compare_configs({**saved, "batch_size": 3}, cfg) == ["batch_size: 3 -> 2"]

@@ -1,0 +1,108 @@
+"""Profile one stage-1 training step on real replay samples: where the CPU time of a step goes, and samples/s.
+
+    python -m trainer.bench [--replay data/memorybench/replay/ReopenDrawer-v1] [--batch-size 8] [--threads 1 2]
+                            [--repeats 5] [--model configs/model/sam2act_cpu.yaml]
+
+Times, per step, each part in the order the trainer runs it: drawing the transitions (TorchRL sampler + memory
+map), building the batch (camera fusion, SE(3) augmentation, proprio, instruction features), and the model's
+forward split into coarse rendering, the coarse SAM2 encoder, the coarse MVT (encode + decode), and the fine branch
+(zoomed rendering, encoder, MVT, heads), then loss + backward + optimizer step. Each part is timed by process CPU
+time (summed over threads: stable on a shared machine) and wall time; medians over ``--repeats`` steps after one
+warm-up. The forward parts are timed in a separate no-grad pass of the same batch, so backward is the full step
+minus that forward. Prints a Markdown table per thread count.
+"""
+from __future__ import annotations
+
+import statistics
+import sys
+import time
+from typing import Callable
+
+from sam2act_ms.utils.cli import input_errors, make_parser, positive_int
+
+
+def _timed(fn: Callable[[], object]) -> tuple[object, float, float]:
+    start, start_cpu = time.perf_counter(), time.process_time()
+    out = fn()
+    return out, time.perf_counter() - start, time.process_time() - start_cpu
+
+
+def profile(replay_path: str, model_path: str, batch_size: int, repeats: int) -> dict[str, tuple[float, float]]:
+    """-> {part: (median wall s, median CPU s)} of one training step at ``batch_size``."""
+    import torch
+
+    from sam2act_ms.data.replay import KeyframeReplay
+    from sam2act_ms.models.config import load_model_config
+    from sam2act_ms.models.policy import build_policy
+    from trainer.batch import AugmentConfig, model_batch
+
+    torch.manual_seed(0)
+    cfg = load_model_config(model_path)
+    replay = KeyframeReplay(replay_path)
+    policy = build_policy(cfg).train()
+    optimizer = torch.optim.AdamW([p for p in policy.parameters() if p.requires_grad], lr=1e-4)
+    buffer = replay.transition_buffer(batch_size, torch.Generator().manual_seed(0))
+    generator = torch.Generator().manual_seed(1)
+    parts: dict[str, list[tuple[float, float]]] = {}
+
+    def record(name: str, wall: float, cpu: float) -> None:
+        parts.setdefault(name, []).append((wall, cpu))
+
+    for step in range(repeats + 1):
+        sample, *t = _timed(buffer.sample)
+        batch, *tb = _timed(lambda: model_batch(sample, replay.instructions, policy.instructions, cfg,
+                                                AugmentConfig(), generator, torch.device("cpu")))
+        with torch.no_grad():
+            (images, _), *tr = _timed(lambda: policy.render_coarse(batch))
+            levels, *te = _timed(lambda: policy.encode_images(images))
+            _, *tm = _timed(lambda: policy.coarse.decode(policy.coarse.encode(
+                images, levels, batch["proprio"].float(), batch["lang_tokens"].float(), batch["lang_mask"])))
+            _, *tf = _timed(lambda: policy(batch, use_targets=True))
+
+        def train_step() -> None:
+            optimizer.zero_grad(set_to_none=True)
+            loss, _ = policy.compute_loss(batch)
+            loss.backward()
+            optimizer.step()
+
+        _, *ts = _timed(train_step)
+        if step == 0:
+            continue  # warm-up
+        coarse = [a + b + c for a, b, c in zip(tr, te, tm)]
+        record("draw transitions", *t)
+        record("batch: fusion, augmentation, proprio, language", *tb)
+        record("coarse rendering", *tr)
+        record("coarse SAM2 encoder", *te)
+        record("coarse MVT", *tm)
+        record("fine branch (render, encoder, MVT, heads)", *[max(f - c, 0.0) for f, c in zip(tf, coarse)])
+        record("loss + backward + optimizer step", *[max(s - f, 0.0) for s, f in zip(ts, tf)])
+        record("training step (batch + step)", *[a + b for a, b in zip(tb, ts)])
+    return {name: (statistics.median(w for w, _ in v), statistics.median(c for _, c in v)) for name, v in parts.items()}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = make_parser("trainer.bench", __doc__)
+    parser.add_argument("--replay", default="data/memorybench/replay/ReopenDrawer-v1",
+                        help="a built replay (the trainer's data.replay)")
+    parser.add_argument("--model", default="configs/model/sam2act_cpu.yaml", help="model config YAML")
+    parser.add_argument("--batch-size", type=positive_int, default=8, help="transitions per step")
+    parser.add_argument("--threads", type=positive_int, nargs="+", default=[1, 2], help="torch CPU thread counts")
+    parser.add_argument("--repeats", type=positive_int, default=5, help="timed steps (median), after one warm-up")
+    args = parser.parse_args(argv)
+    with input_errors(parser, FileNotFoundError):
+        import torch
+
+        for threads in args.threads:
+            torch.set_num_threads(threads)
+            result = profile(args.replay, args.model, args.batch_size, args.repeats)
+            step_wall, step_cpu = result["training step (batch + step)"]
+            print(f"\n{threads} thread(s), batch {args.batch_size}: {args.batch_size / step_wall:.1f} samples/s "
+                  f"(wall), {args.batch_size / step_cpu:.1f} samples per CPU-second\n")
+            print("| part | wall ms | CPU ms | share of the step's CPU time |\n|---|---|---|---|")
+            for name, (wall, cpu) in result.items():
+                print(f"| {name} | {1e3 * wall:.0f} | {1e3 * cpu:.0f} | {100 * cpu / step_cpu:.0f}% |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
