@@ -11,11 +11,13 @@ Writes ``<out>.json``::
                                "subgoals": {name: share of episodes}, "open_loop": {..}, "training": {..}},
                    "sam2act_plus": {...}}, ...}
 
-and ``<out>.md``: the same as a table beside the paper's numbers. A task whose runs are missing is left out.
+``<out>.md``: the same as a table beside the paper's numbers, and ``<out>_curves.png``: the in-training open-loop
+metrics (``run.eval_every`` on the validation demos) of both stages, per task. A task whose runs are missing is
+left out.
 """
 from __future__ import annotations
 
-import argparse
+import io
 import json
 import sys
 from pathlib import Path
@@ -104,6 +106,54 @@ def markdown(table: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def learning_curves(runs: Path, tasks: list[str]) -> dict[str, dict[str, list[tuple[int, dict]]]]:
+    """{task: {stage: [(step, {metric: value})]}} from the ``eval/<task>/...`` lines of each run's metrics.jsonl."""
+    curves: dict[str, dict[str, list[tuple[int, dict]]]] = {}
+    for task in tasks:
+        for stage in POLICIES.values():
+            path = runs / task / stage / "metrics.jsonl"
+            if not path.is_file():
+                continue
+            points = []
+            for line in path.read_text().splitlines():
+                record = json.loads(line)
+                prefix = f"eval/{task}/"
+                values = {k[len(prefix):]: v for k, v in record.items() if k.startswith(prefix)}
+                if values:
+                    points.append((int(record["step"]), values))
+            curves.setdefault(task, {})[stage] = points
+    return curves
+
+
+def plot_curves(curves: dict, path: Path) -> None:
+    """One row per task: the fine prediction's median error (cm) and the memory-decision accuracy over the
+    training steps of stage 1 (SAM2Act) and stage 2 (SAM2Act+, its steps after stage 1's)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(curves), 2, figsize=(9, 2.8 * len(curves)), squeeze=False)
+    for row, (task, stages) in enumerate(curves.items()):
+        offset = 0
+        for stage, points in stages.items():
+            if not points:
+                continue
+            steps = [offset + s for s, _ in points]
+            label = "SAM2Act (stage 1)" if stage == "stage1" else "SAM2Act+ (stage 2)"
+            for col, metric in enumerate(("fine_cm_median", "memory_decision")):
+                axes[row, col].plot(steps, [v.get(metric) for _, v in points], marker="o", label=label)
+            offset = steps[-1]
+        axes[row, 0].set(title=f"{task}: median position error", xlabel="training step", ylabel="cm")
+        axes[row, 1].set(title=f"{task}: memory decision", xlabel="training step", ylabel="accuracy", ylim=(0, 1.05))
+        axes[row, 1].legend(fontsize=8)
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=90)
+    plt.close(fig)
+    write_bytes_atomic(path, buffer.getvalue())
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = make_parser("eval.memorybench", __doc__)
     parser.add_argument("--runs", default="runs/memorybench", help="the per-task run folders of make reproduce")
@@ -115,6 +165,9 @@ def main(argv: list[str] | None = None) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out.with_suffix(".json"), table)
     write_bytes_atomic(out.with_suffix(".md"), markdown(table).encode())
+    curves = learning_curves(Path(args.runs), list(table))
+    if any(points for stages in curves.values() for points in stages.values()):
+        plot_curves(curves, out.with_name(out.name + "_curves.png"))
     print(markdown(table))
     return 0
 

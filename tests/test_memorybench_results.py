@@ -38,6 +38,10 @@ def test_the_table_puts_both_policies_side_by_side(tmp_path, capsys):
     _write(runs / task / "offline_sam2act/offline.json", _offline(task, 0.3333))
     _write(runs / task / "offline_sam2act_plus/offline.json", _offline(task, 1.0))
     _write(runs / task / "stage1/summary.json", {"steps": 3000, "seconds": 2700.0, "steps_per_second": 1.1})
+    (runs / task / "stage1/metrics.jsonl").write_text("\n".join(json.dumps(line) for line in [
+        {"step": 10, "train/loss": 3.0},
+        {"step": 500, f"eval/{task}/fine_cm_median": 3.4, f"eval/{task}/memory_decision": 0.33},
+        {"step": 1000, f"eval/{task}/fine_cm_median": 0.8, f"eval/{task}/memory_decision": 0.33}]) + "\n")
     (runs / "PutBlockBack-v1").mkdir()  # not run yet: left out
 
     assert memorybench.main(["--runs", str(runs), "--out", str(tmp_path / "results/memorybench_cpu")]) == 0
@@ -51,6 +55,10 @@ def test_the_table_puts_both_policies_side_by_side(tmp_path, capsys):
     md = (tmp_path / "results/memorybench_cpu.md").read_text()
     assert "| ReopenDrawer-v1 | SAM2Act+ | **100** of 6 (84) |" in md and "(48)" in md
     assert "SAM2Act+" in capsys.readouterr().out
+    curves = memorybench.learning_curves(runs, [task])
+    assert curves[task]["stage1"] == [(500, {"fine_cm_median": 3.4, "memory_decision": 0.33}),
+                                      (1000, {"fine_cm_median": 0.8, "memory_decision": 0.33})]
+    assert (tmp_path / "results/memorybench_cpu_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_missing_runs_are_one_clear_line(tmp_path, capsys):
