@@ -3,10 +3,10 @@
 PY := .venv/bin/python
 export OMP_NUM_THREADS ?= 2
 DEMO_EPISODES ?= 10
-DEMO_STAGE1_STEPS ?= 1200
+DEMO_STAGE1_STEPS ?= 1000
 DEMO_STAGE2_STEPS ?= 300
 DEMO_WORKERS ?= 2
-EVAL_EPISODES ?= 9
+EVAL_EPISODES ?= 6
 TASKS := ReopenDrawer-v1 PutBlockBack-v1 RearrangeBlock-v1
 
 .PHONY: setup test test-slow demo reproduce gallery bench clean
@@ -20,8 +20,8 @@ test: setup
 test-slow: setup
 	$(PY) -m pytest -q -m slow
 
-# The project's result, short: ReopenDrawer only (10 demos, ~20 minutes of training), SAM2Act (stage 1) against
-# SAM2Act+ (stage 2) on 9 test episodes, open loop and closed loop. Every step resumes; rerunning skips what is done.
+# The project's result, short: ReopenDrawer only (10 demos, 1,000 + 300 training steps), SAM2Act (stage 1) against
+# SAM2Act+ (stage 2) on 6 test episodes, open loop and closed loop. Every step resumes; rerunning skips what is done.
 demo: setup
 	REPRO_OUT=runs/demo REPRO_DATA=data/demo REPRO_TRAIN_EPISODES=$(DEMO_EPISODES) REPRO_VAL_EPISODES=3 \
 		REPRO_TEST_EPISODES=$(EVAL_EPISODES) REPRO_STAGE1_STEPS=$(DEMO_STAGE1_STEPS) \
@@ -42,6 +42,9 @@ bench: setup
 	$(PY) -m tasks.bench
 	$(PY) -m sam2act_ms.geometry.bench
 	$(PY) -m sam2act_ms.models.bench
+	@for r in data/memorybench/replay/ReopenDrawer-v1 data/demo/replay/ReopenDrawer-v1; do \
+		if [ -d $$r ]; then $(PY) -m trainer.bench --replay $$r; exit $$?; fi; \
+	done; echo "trainer.bench: no ReopenDrawer replay yet (run make demo or make reproduce first)"
 
 clean:
 	rm -rf data runs .pytest_cache

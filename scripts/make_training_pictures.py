@@ -1,9 +1,9 @@
-"""Draw docs/training_heatmaps.png from a finished `make demo`: for a few replay transitions, the stage-1 network's
+"""Draw docs/training_heatmaps.png from a finished `make reproduce` task run: for a few replay transitions, the stage-1 network's
 coarse views with its predicted heatmap (red) and the target pixel (green) — the trainer's tensorboard image —
 and one stage-2 window's last step with the memory-conditioned heatmap.
 
-    python scripts/make_training_pictures.py [--stage1 runs/stage1/checkpoints/last.pt]
-        [--stage2 runs/stage2/checkpoints/last.pt] [--replay data/replay] [--out docs/training_heatmaps.png]
+    python scripts/make_training_pictures.py [--run runs/memorybench/ReopenDrawer-v1]
+        [--replay data/memorybench/replay/ReopenDrawer-v1] [--out docs/training_heatmaps.png]
 """
 from __future__ import annotations
 
@@ -33,9 +33,8 @@ def _labelled(image: torch.Tensor, label: str, scale: int = 3) -> np.ndarray:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--stage1", default="runs/stage1/checkpoints/last.pt")
-    parser.add_argument("--stage2", default="runs/stage2/checkpoints/last.pt")
-    parser.add_argument("--replay", default="data/replay")
+    parser.add_argument("--run", default="runs/memorybench/ReopenDrawer-v1", help="holds stage1/ and stage2/")
+    parser.add_argument("--replay", default="data/memorybench/replay/ReopenDrawer-v1")
     parser.add_argument("--samples", type=int, default=3)
     parser.add_argument("--out", default="docs/training_heatmaps.png")
     args = parser.parse_args()
@@ -43,7 +42,7 @@ def main() -> None:
     replay = KeyframeReplay(args.replay)
     cpu = torch.device("cpu")
     rows = []
-    policy, info = load_trained_policy(args.stage1, cpu)
+    policy, info = load_trained_policy(f"{args.run}/stage1/checkpoints/last.pt", cpu)
     sample = replay.transition_buffer(args.samples, torch.Generator().manual_seed(0)).sample()
     batch = model_batch(sample, replay.instructions, policy.instructions, policy.cfg, NO_AUGMENT, None, cpu)
     for i in range(args.samples):
@@ -51,7 +50,7 @@ def main() -> None:
         task = replay.env_ids[int(sample["task"][i])]
         rows.append(_labelled(heatmap_image(policy, one), f"stage 1 (step {info['step']}): {task}, keyframe "
                                                           f"{int(sample['keyframe'][i])}; top / front / side"))
-    plus, info = load_trained_policy(args.stage2, cpu)
+    plus, info = load_trained_policy(f"{args.run}/stage2/checkpoints/last.pt", cpu)
     window = plus.memory.cfg.default_window
     window = min(window, min(replay.chain_lengths()))
     sample = replay.window_buffer(window, 1, torch.Generator().manual_seed(0)).sample()

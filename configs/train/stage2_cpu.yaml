@@ -3,7 +3,7 @@ model: configs/model/sam2act_plus_cpu.yaml
 model_overrides: []
 init: runs/stage1/checkpoints/last.pt
 windows: 1               # one window per step, as the paper runs one sequence per GPU
-window: null             # memory.window_per_task: 8 for ReopenDrawer, 10 for the others; the smallest when mixed
+window: null             # memory.window_per_task: the whole chain, 12 for ReopenDrawer, 14 for the others
 data:
   demos: data/demos
   tasks: [ReopenDrawer-v1, PutBlockBack-v1, RearrangeBlock-v1]
@@ -19,7 +19,10 @@ optim:
   min_lr_ratio: 0.01
   grad_clip: null
 augment:
-  enabled: true
+  # Off at CPU scale, measured on ReopenDrawer (validation memory decisions, 9 episodes): with one draw per window
+  # 3/9 after 500 windows and 6/9 after 1,000; without augmentation 9/9 after 500.
+  enabled: false
+  per_window: true
   trans_range: 0.125
   yaw_range_deg: 45.0
 run:
