@@ -100,7 +100,8 @@ def markdown(table: dict) -> str:
             train = row["training"] or {}
             minutes = f"{train['seconds'] / 60:.0f}" if train.get("seconds") else "–"
             name = "SAM2Act+" if policy == "sam2act_plus" else "SAM2Act"
-            lines.append(f"| {task} | {name} | **{_pct(row['success'])}** of {row['episodes']} "
+            successes = round(row["success"] * row["episodes"])
+            lines.append(f"| {task} | {name} | **{_pct(row['success'])}** ({successes}/{row['episodes']}) "
                          f"({paper if paper is not None else '–'}) | {per} | {_pct(row['memory_decision'])} "
                          f"({chance}) | {ol.get('fine_cm_median', '–')} | {train.get('steps', '–')}, {minutes} |")
     return "\n".join(lines) + "\n"

@@ -53,7 +53,7 @@ def test_the_table_puts_both_policies_side_by_side(tmp_path, capsys):
     assert plain["subgoals"] == {"closed": 1.0, "button_pressed": 1.0, "reopened": pytest.approx(2 / 6, abs=1e-4)}
     assert plain["training"]["steps"] == 3000 and plus["training"] is None
     md = (tmp_path / "results/memorybench_cpu.md").read_text()
-    assert "| ReopenDrawer-v1 | SAM2Act+ | **100** of 6 (84) |" in md and "(48)" in md
+    assert "| ReopenDrawer-v1 | SAM2Act+ | **100** (6/6) (84) |" in md and "(48)" in md
     assert "SAM2Act+" in capsys.readouterr().out
     curves = memorybench.learning_curves(runs, [task])
     assert curves[task]["stage1"] == [(500, {"fine_cm_median": 3.4, "memory_decision": 0.33}),
