@@ -14,8 +14,10 @@ TASKS := ReopenDrawer-v1 PutBlockBack-v1 RearrangeBlock-v1
 setup:
 	@bash scripts/setup.sh
 
+# One intra-op thread: the resume tests compare weights bit for bit, and with OMP_NUM_THREADS=2 a resumed run was
+# seen to differ from an uninterrupted one at the 1e-8 level (not yet traced; see the README's Tests section).
 test: setup
-	$(PY) -m pytest -q
+	OMP_NUM_THREADS=1 $(PY) -m pytest -q
 
 test-slow: setup
 	$(PY) -m pytest -q -m slow
