@@ -1,8 +1,6 @@
 """Scripted demonstrators for the block tasks: top-down pick and place plus the button press."""
 from __future__ import annotations
 
-import contextlib
-
 import numpy as np
 
 from tasks.demonstrators.common import PlanningFailed, ScriptedArm, final_success, reset_for_demo
@@ -25,12 +23,12 @@ def pick_and_place(arm: ScriptedArm, block_xy: np.ndarray, goal_xy: np.ndarray, 
     the one the policy must remember (the motions there are memory decisions)."""
     grasp_z = block_half - GRASP_DEPTH
     arm.open_gripper()
-    with arm.memory_decision() if remembered_pick else contextlib.nullcontext():
+    with arm.memory_decision(remembered_pick):
         arm.hover_and_descend(lambda z: arm.top_down_pose(np.r_[block_xy, z]), HOVERS,
                               arm.top_down_pose(np.r_[block_xy, grasp_z]))
         arm.close_gripper()
         arm.move(arm.top_down_pose(np.r_[block_xy, HOVER]), ignore_collision=True)
-    with arm.memory_decision() if remembered_place else contextlib.nullcontext():
+    with arm.memory_decision(remembered_place):
         arm.hover_and_descend(lambda z: arm.top_down_pose(np.r_[goal_xy, z]), HOVERS,
                               arm.top_down_pose(np.r_[goal_xy, grasp_z + 0.003]), hover_ignore_collision=True)
         arm.open_gripper()

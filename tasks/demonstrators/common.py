@@ -53,15 +53,16 @@ class ScriptedArm:
             self._annotate(ignore_collision)
 
     @contextlib.contextmanager
-    def memory_decision(self):
-        """Marks the motions inside as going to a goal that depends on the variation (after the cue)."""
-        if self._annotate_memory is not None:
-            self._annotate_memory(True)
+    def memory_decision(self, active: bool = True):
+        """Marks the motions inside as going to a goal that depends on the variation (after the cue), if ``active``."""
+        mark = self._annotate_memory if active else None
+        if mark is not None:
+            mark(True)
         try:
             yield
         finally:
-            if self._annotate_memory is not None:
-                self._annotate_memory(False)
+            if mark is not None:
+                mark(False)
 
     def move(self, pose: sapien.Pose, ignore_collision: bool = False, refine_steps: int = 5) -> None:
         self.execute(self.plan(pose), ignore_collision, refine_steps)
