@@ -38,12 +38,12 @@ reproduce: setup
 	$(PY) -m eval.memorybench --runs runs/memorybench --out results/memorybench_cpu
 
 gallery: setup
-	$(PY) -m tasks.task_gallery --out docs
+	$(PY) -m tasks.demo_gallery --out docs
 
 bench: setup
-	$(PY) -m tasks.bench
-	$(PY) -m sam2act_ms.geometry.bench
-	$(PY) -m sam2act_ms.models.bench
+	$(PY) -m benchmarks.env_steps
+	$(PY) -m benchmarks.renderer
+	$(PY) -m benchmarks.models
 	@for r in data/memorybench/replay/ReopenDrawer-v1 data/demo/replay/ReopenDrawer-v1; do \
 		if [ -d $$r ]; then $(PY) -m trainer.bench --replay $$r; exit $$?; fi; \
 	done; echo "trainer.bench: no ReopenDrawer replay yet (run make demo or make reproduce first)"

@@ -41,7 +41,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from sam2act_ms.data.demos import EPISODES_DIRNAME, CorruptEpisodeError, Episode, iter_episodes, map_nested
+from sam2act_ms.data.episode_file import EPISODES_DIRNAME, CorruptEpisodeError, Episode, iter_episodes, map_nested
 from sam2act_ms.data.replay import OBS_CAMERA_KEYS, plan_episode
 from sam2act_ms.utils.cli import MissingInputError
 from sam2act_ms.utils.io import write_bytes_atomic, write_json_atomic

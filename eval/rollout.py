@@ -21,8 +21,8 @@ import tasks  # noqa: F401  (registers the task pack)
 from sam2act_ms.models.config import model_config_from_dict
 from sam2act_ms.models.policy import SAM2ActPolicy, build_policy
 from sam2act_ms.models.sam2act_plus import SAM2ActPlus, build_sam2act_plus, plus_config_from_dict
-from tasks.demonstrators.common import PlanningFailed, ScriptedArm
-from tasks.demos.render import ObservationRenderer
+from tasks.planner import PlanningFailed, ScriptedArm
+from tasks.recording.render import ObservationRenderer
 from tasks.memorybench.base import balanced_variation
 from trainer.common import load_checkpoint
 

@@ -1,7 +1,7 @@
 """sam2act-ms task pack: ``import tasks`` registers every task with ManiSkill's ``gym.make`` registry and its
-scripted demonstrator with :mod:`tasks.demos.registry`."""
+scripted demonstrator with :mod:`tasks.solvers.registry`."""
 from tasks.memorybench import MEMORYBENCH_TASKS
-import tasks.demonstrators  # noqa: F401  (registers the demonstrators)
+import tasks.solvers  # noqa: F401  (registers the demonstrators)
 
 TASKS: tuple[str, ...] = MEMORYBENCH_TASKS
 

@@ -6,7 +6,7 @@
 
 Each seed runs the task's registered demonstrator in a state-only env wrapped in a DemoRecorder, finds the
 keyframes in the dense record, re-renders every ``obs_every``-th state and every keyframe in a second env
-with cameras, and writes ``<out>/<task>/episodes/seed_<seed>.{h5,json}`` (format: sam2act_ms.data.demos),
+with cameras, and writes ``<out>/<task>/episodes/seed_<seed>.{h5,json}`` (format: sam2act_ms.data.episode_file),
 plus ``seed_<seed>.mcap`` with ``--mcap``. ``<out>/<task>/summary.json`` sums up the requested seed range.
 
 Seeds: training demos use seeds from ``TRAIN_SEED_START`` (0), test/evaluation episodes seeds from
@@ -39,7 +39,7 @@ import torch
 from mani_skill.utils.registration import REGISTERED_ENVS
 from tqdm import tqdm
 
-from sam2act_ms.data.demos import (
+from sam2act_ms.data.episode_file import (
     Episode,
     Keyframes,
     episode_paths,
@@ -51,9 +51,9 @@ from sam2act_ms.data.demos import (
 from sam2act_ms.data.mcap_episode import write_episode_mcap
 from sam2act_ms.utils.cli import InputError, check_output_dir, input_errors, make_parser
 from sam2act_ms.utils.io import write_json_atomic
-from tasks.demos.recorder import DemoRecorder
-from tasks.demos.registry import get_demonstrator, registered_demonstrators
-from tasks.demos.render import ObservationRenderer
+from tasks.recording.recorder import DemoRecorder
+from tasks.solvers.registry import get_demonstrator, registered_demonstrators
+from tasks.recording.render import ObservationRenderer
 from tasks.memorybench.base import balanced_variation
 
 from sam2act_ms.data.seeds import TEST_SEED_START, TRAIN_SEED_START  # also importable from here

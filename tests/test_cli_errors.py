@@ -144,19 +144,19 @@ def test_colosseum_bad_input(tmp_path, capsys):
 
 # ------------------------------------------------------------------------------------------------ tasks
 def test_tasks_clis_bad_output_paths(tmp_path, capsys):
-    from tasks.gallery import main as gallery
+    from tasks.perturbation_gallery import main as gallery
     from tasks.generate import main as generate
-    from tasks.task_gallery import main as task_gallery
+    from tasks.demo_gallery import main as task_gallery
 
     a_file = tmp_path / "a_file"
     a_file.write_text("")
-    fails(gallery, ["--task", "PutBlockBack-v1", "--out", str(a_file / "sheet.png")], capsys, "tasks.gallery",
+    fails(gallery, ["--task", "PutBlockBack-v1", "--out", str(a_file / "sheet.png")], capsys, "tasks.perturbation_gallery",
           "sheet.png", "a file, not a folder")
-    fails(gallery, ["--task", "PutBlockBack-v1", "--out", str(tmp_path)], capsys, "tasks.gallery", "is a folder")
-    fails(gallery, ["--task", "PutBlockBack-v1", "--out", "x.png", "--size", "0"], capsys, "tasks.gallery",
+    fails(gallery, ["--task", "PutBlockBack-v1", "--out", str(tmp_path)], capsys, "tasks.perturbation_gallery", "is a folder")
+    fails(gallery, ["--task", "PutBlockBack-v1", "--out", "x.png", "--size", "0"], capsys, "tasks.perturbation_gallery",
           "--size: must be >= 1, got 0", one_line=False)
-    fails(task_gallery, ["--out", str(a_file)], capsys, "tasks.task_gallery", "--out=", "is a file")
-    fails(task_gallery, ["--out", str(a_file / "docs")], capsys, "tasks.task_gallery", "a file")
+    fails(task_gallery, ["--out", str(a_file)], capsys, "tasks.demo_gallery", "--out=", "is a file")
+    fails(task_gallery, ["--out", str(a_file / "docs")], capsys, "tasks.demo_gallery", "a file")
     fails(generate, ["--task", "ReopenDrawer-v1", "--episodes", "1", "--out", str(a_file)], capsys, "tasks.generate",
           "--out=", "is a file")
     fails(generate, ["--task", "ReopenDrawer-v1", "--out", str(tmp_path), "--episodes", "0"], capsys,
@@ -174,9 +174,9 @@ def test_tasks_replay_bad_input(tmp_path, capsys):
 
 
 # ------------------------------------------------------------------------------------------------ --help
-REQUIRED = {"tasks.generate": {"--task"}, "tasks.gallery": {"--task", "--out"}, "trainer.stage1": {"--config"},
+REQUIRED = {"tasks.generate": {"--task"}, "tasks.perturbation_gallery": {"--task", "--out"}, "trainer.stage1": {"--config"},
             "trainer.stage2": {"--config"}, "eval": {"--checkpoint"}, "eval.colosseum": set(),
-            "tasks.task_gallery": set()}
+            "tasks.demo_gallery": set()}
 
 
 @pytest.mark.parametrize("prog", sorted(REQUIRED))

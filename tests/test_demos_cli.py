@@ -6,8 +6,8 @@ import json
 import numpy as np
 import pytest
 
-from sam2act_ms.data.demos import episode_paths, iter_episodes
-from tasks.demos import registry
+from sam2act_ms.data.episode_file import episode_paths, iter_episodes
+from tasks.solvers import registry
 from tasks.generate import TEST_SEED_START, GenerateConfig, generate, main
 
 FAILING_TASK = "PushCube-v1"  # a ManiSkill task without a demonstrator of ours

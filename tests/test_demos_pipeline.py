@@ -10,7 +10,7 @@ import h5py
 import numpy as np
 import pytest
 
-from sam2act_ms.data.demos import (
+from sam2act_ms.data.episode_file import (
     CorruptEpisodeError,
     episode_paths,
     episode_status,
@@ -18,8 +18,8 @@ from sam2act_ms.data.demos import (
     load_episode,
 )
 from sam2act_ms.data.mcap_episode import read_episode_mcap
-from tasks.demos.registry import get_demonstrator
-from tasks.demos.render import StateRestoreError
+from tasks.solvers.registry import get_demonstrator
+from tasks.recording.render import StateRestoreError
 from tasks.generate import EpisodeGenerator, GenerateConfig, generate
 
 pytestmark = pytest.mark.render

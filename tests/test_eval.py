@@ -11,7 +11,7 @@ import torch
 
 import eval.__main__ as eval_cli
 from eval.rollout import Rollout, load_trained_policy
-from sam2act_ms.data.demos import iter_episodes
+from sam2act_ms.data.episode_file import iter_episodes
 from sam2act_ms.models.config import ProprioConfig
 from sam2act_ms.models.policy import make_proprio
 from sam2act_ms.models.sam2act_plus import SAM2ActPlus
@@ -148,7 +148,7 @@ def test_an_empty_plan_leaves_the_arm_where_it_is(monkeypatch):
     import gymnasium as gym
     import numpy as np
 
-    from tasks.demonstrators.common import ScriptedArm
+    from tasks.planner import ScriptedArm
 
     env = gym.make("ReopenDrawer-v1", obs_mode="none", render_backend="none", control_mode="pd_joint_pos")
     env.reset(seed=0)
@@ -167,7 +167,7 @@ def test_a_planner_error_is_a_planning_failure(monkeypatch):
     import gymnasium as gym
     import numpy as np
 
-    from tasks.demonstrators.common import PlanningFailed, ScriptedArm
+    from tasks.planner import PlanningFailed, ScriptedArm
 
     env = gym.make("ReopenDrawer-v1", obs_mode="none", render_backend="none", control_mode="pd_joint_pos")
     env.reset(seed=0)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sam2act_ms.data.demos import episode_paths, load_episode
+from sam2act_ms.data.episode_file import episode_paths, load_episode
 from tasks.generate import GenerateConfig, generate, main
 
 

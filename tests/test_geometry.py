@@ -27,8 +27,8 @@ from sam2act_ms.geometry import (
     zoom_in,
     zoom_out,
 )
-from sam2act_ms.geometry.bench import reference_render
-from sam2act_ms.geometry.synthetic import TABLETOP_CAMERAS, TabletopScene, tabletop_observation
+from benchmarks.renderer import reference_render
+from synthetic_scenes import TABLETOP_CAMERAS, TabletopScene, tabletop_observation
 
 TOP, FRONT, SIDE = (VIEWS.index(v) for v in ("top", "front", "side"))
 

@@ -4,7 +4,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from sam2act_ms.geometry.synthetic import tabletop_observation
+from synthetic_scenes import tabletop_observation
 from sam2act_ms.models import load_model_config
 from sam2act_ms.models.sam2act_plus import SAM2ActPlus, build_sam2act_plus, load_plus_config
 

@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from model_batches import PAPER_CONFIG, cpu_config, synthetic_batch
-from sam2act_ms.geometry.synthetic import tabletop_observation
+from synthetic_scenes import tabletop_observation
 from sam2act_ms.models import build_policy, gripper_open_from_fingers, load_model_config, make_proprio
 from sam2act_ms.models.upsampler import MultiResUpsampler, SingleConvexUpsampler
 

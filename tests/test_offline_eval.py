@@ -16,7 +16,7 @@ import eval.offline as offline
 import trainer.batch
 import trainer.stage1 as stage1
 from eval.offline import load_eval_episodes, offline_metrics, scalar_metrics
-from sam2act_ms.data.demos import iter_episodes
+from sam2act_ms.data.episode_file import iter_episodes
 from sam2act_ms.models.policy import KeyframePrediction
 from trainer.common import DataConfig, OptimConfig, RunConfig, load_checkpoint
 

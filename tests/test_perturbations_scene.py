@@ -10,7 +10,7 @@ import sapien
 import torch
 
 import tasks
-from tasks.demonstrators.common import REST_QPOS
+from tasks.planner import REST_QPOS
 from tasks.perturbations import FACTORS, load_task_config
 from tasks.perturbations.scene import dynamic_bodies
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from sam2act_ms.data.demos import iter_episodes
+from sam2act_ms.data.episode_file import iter_episodes
 from sam2act_ms.data.replay import RECORD_NAME, KeyframeReplay, build_replay
 
 CAMERAS = ["front", "left_shoulder", "right_shoulder", "wrist"]
@@ -151,7 +151,7 @@ def test_bad_settings_are_named(memorybench_demos, tmp_path, replay):
 
 
 def test_a_damaged_episode_is_refused_by_the_build(memorybench_demos, tmp_path):
-    from sam2act_ms.data.demos import CorruptEpisodeError
+    from sam2act_ms.data.episode_file import CorruptEpisodeError
 
     demos = tmp_path / "demos"
     shutil.copytree(memorybench_demos / "ReopenDrawer-v1", demos / "ReopenDrawer-v1")

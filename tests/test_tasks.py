@@ -8,10 +8,10 @@ import pytest
 import torch
 
 import tasks
-from sam2act_ms.data.demos import Keyframes, map_nested
-from tasks.demos.recorder import DemoRecorder
-from tasks.demonstrators.common import REST_QPOS
-from tasks.demos.registry import get_demonstrator
+from sam2act_ms.data.episode_file import Keyframes, map_nested
+from tasks.recording.recorder import DemoRecorder
+from tasks.planner import REST_QPOS
+from tasks.solvers.registry import get_demonstrator
 from tasks.memorybench import CAMERA_NAMES, MEMORYBENCH_TASKS, balanced_variation
 
 NUM_VARIATIONS = {"ReopenDrawer-v1": 3, "PutBlockBack-v1": 4, "RearrangeBlock-v1": 2}

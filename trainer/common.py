@@ -490,7 +490,7 @@ def check_train_config(config: Any) -> None:
         if episodes.is_dir() and any(p.suffixes == [".json"] for p in episodes.glob("seed_*.json")):
             continue
         import tasks  # noqa: F401  (registers the tasks and their demonstrators; only on this error path)
-        from tasks.demos.registry import registered_demonstrators
+        from tasks.solvers.registry import registered_demonstrators
 
         known = registered_demonstrators()
         if task not in known:
@@ -502,7 +502,7 @@ def check_train_config(config: Any) -> None:
 def cli(prog: str, doc: str, config_cls: type, train_fn: Callable[[Any], dict], argv: list[str] | None) -> int:
     """A stage's command line: the YAML and its overrides, checked (one line and exit status 2 for bad input,
     before any model or replay is built), then ``train_fn``."""
-    from sam2act_ms.data.demos import CorruptEpisodeError
+    from sam2act_ms.data.episode_file import CorruptEpisodeError
     from sam2act_ms.utils.cli import input_errors, make_parser
 
     parser = make_parser(prog, doc)

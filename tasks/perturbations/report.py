@@ -21,7 +21,7 @@ import gymnasium as gym
 
 import tasks
 from sam2act_ms.utils.io import write_json_atomic
-from tasks.demos.registry import get_demonstrator
+from tasks.solvers.registry import get_demonstrator
 from tasks.perturbations import SETTINGS, applicable_factors
 
 REQUIRED_RATE = 0.95

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tasks.demonstrators.common import PlanningFailed, ScriptedArm, final_success, reset_for_demo
+from tasks.planner import PlanningFailed, ScriptedArm, final_success, reset_for_demo
 from tasks.memorybench.base import BLOCK_HALF, BUTTON_TRAVEL
 
 HOVER = 0.12  # carry height of the TCP above the table

@@ -1,6 +1,6 @@
 """Throughput of the task pack: env steps/s (state-only and with every camera) and demos/minute.
 
-    python -m tasks.bench [--tasks ID ...] [--steps 300] [--render-steps 30] [--demos 3] [--image-size PX]
+    python -m benchmarks.env_steps [--tasks ID ...] [--steps 300] [--render-steps 30] [--demos 3] [--image-size PX]
 
 Measures, per task, in this process (one CPU worker):
 
@@ -22,7 +22,7 @@ import gymnasium as gym
 import numpy as np
 
 import tasks  # noqa: F401  (registers the task pack)
-from tasks.demos.registry import get_demonstrator
+from tasks.solvers.registry import get_demonstrator
 from tasks.generate import EpisodeGenerator, GenerateConfig
 
 FALLBACK_TASK = "PickCube-v1"
@@ -93,7 +93,7 @@ def markdown(rows: list[dict]) -> str:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m tasks.bench", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.env_steps", description=__doc__.split("\n\n")[0])
     parser.add_argument("--tasks", nargs="+", default=None, help="env ids (default: the MemoryBench tasks)")
     parser.add_argument("--steps", type=int, default=300, help="state-only steps timed")
     parser.add_argument("--render-steps", type=int, default=30, help="camera steps timed")

@@ -1,7 +1,7 @@
 """Contact sheet of the Colosseum perturbations of one task: the front camera at reset, for every setting
 (``none``, the 14 factors, ``all``) and two seeds side by side.
 
-    python -m tasks.gallery --task PutBlockBack-v1 --out docs/colosseum_putblockback.png [--seeds 0 1] [--size 192]
+    python -m tasks.perturbation_gallery --task PutBlockBack-v1 --out docs/colosseum_putblockback.png [--seeds 0 1] [--size 192]
 
 A factor that does not apply to the task gets a grey "n/a" cell.
 """
@@ -59,7 +59,7 @@ def contact_sheet(images: dict[str, list[np.ndarray] | None], size: int, num_see
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = make_parser("tasks.gallery", __doc__)
+    parser = make_parser("tasks.perturbation_gallery", __doc__)
     parser.add_argument("--task", required=True, choices=list(tasks.TASKS), help="the task to show")
     parser.add_argument("--out", type=Path, required=True, help="the PNG to write")
     parser.add_argument("--seeds", type=non_negative_int, nargs="+", default=[0, 1], help="one column per seed")

@@ -1,6 +1,6 @@
 """Benchmark the SAM2Act policy: ``policy.predict`` latency at batch 1 and the training-step time at batch 8.
 
-    python -m sam2act_ms.models.bench [--configs configs/model/sam2act_cpu.yaml ...] [--devices cpu cuda]
+    python -m benchmarks.models [--configs configs/model/sam2act_cpu.yaml ...] [--devices cpu cuda]
 
 Inputs are synthetic but full size: 4 RGB-D cameras at 128^2 (the MemoryBench observation), fused by
 ``predict`` itself, and a training batch of the same fused clouds. The training step is forward + loss + backward +
@@ -20,10 +20,10 @@ import time
 import torch
 
 from sam2act_ms.geometry import fuse_cameras
-from sam2act_ms.geometry.synthetic import TabletopScene, tabletop_observation
+from tests.synthetic_scenes import TabletopScene, tabletop_observation
 
-from .config import load_model_config
-from .policy import build_policy, parameter_counts
+from sam2act_ms.models.config import load_model_config
+from sam2act_ms.models.policy import build_policy, parameter_counts
 
 INSTRUCTION = "push the button, then put the block back"
 

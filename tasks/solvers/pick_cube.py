@@ -9,8 +9,8 @@ import numpy as np
 import sapien
 from mani_skill.examples.motionplanning.panda.motionplanner import PandaArmMotionPlanningSolver
 
-from tasks.demos.recorder import DemoRecorder
-from tasks.demos.registry import register_demonstrator
+from tasks.recording.recorder import DemoRecorder
+from tasks.solvers.registry import register_demonstrator
 
 APPROACH_HEIGHT = 0.06
 HOLD_STEPS = 10

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tasks.demonstrators.common import PlanningFailed, ScriptedArm, final_success, reset_for_demo
+from tasks.planner import PlanningFailed, ScriptedArm, final_success, reset_for_demo
 from tasks.memorybench.reopen_drawer import OPEN_Q
 from tasks.memorybench.base import BUTTON_TRAVEL
 

@@ -1,7 +1,7 @@
 """Render one picture per task for the README: the start, the moment of the button press, and the end of a
 scripted demonstration, side by side.
 
-    python -m tasks.task_gallery --out docs [--task ReopenDrawer-v1 ...] [--seed 0]
+    python -m tasks.demo_gallery --out docs [--task ReopenDrawer-v1 ...] [--seed 0]
 """
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from tqdm import tqdm
 import tasks
 from sam2act_ms.utils.cli import check_output_dir, input_errors, make_parser, non_negative_int
 from sam2act_ms.utils.io import atomic_path
-from tasks.demos.registry import get_demonstrator
+from tasks.solvers.registry import get_demonstrator
 from tasks.memorybench.base import CueStateCapture
 
 
@@ -43,7 +43,7 @@ def render_task_strip(env_id: str, seed: int = 0, size: int = 384) -> np.ndarray
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = make_parser("tasks.task_gallery", __doc__)
+    parser = make_parser("tasks.demo_gallery", __doc__)
     parser.add_argument("--out", type=Path, default=Path("docs"), help="folder for the task_<name>.png pictures")
     parser.add_argument("--task", nargs="*", default=list(tasks.TASKS), choices=list(tasks.TASKS),
                         help="tasks to picture")

@@ -1,6 +1,6 @@
 """SAM2Act+ ``predict`` latency against SAM2Act with a full memory bank (target: <= 15% overhead at paper scale).
 
-    python -m sam2act_ms.models.bench_memory --scale cpu paper --repeats 10 [--device cuda] [--json out.json]
+    python -m benchmarks.memory --scale cpu paper --repeats 10 [--device cuda] [--json out.json]
 
 Both models share one network (SAM2Act+ wraps the SAM2Act policy), so the difference is the memory alone: memory
 attention over ``num_maskmem`` memories per view plus the memory encoder. The bank is filled first and stays full
@@ -18,10 +18,10 @@ from typing import Callable
 
 import torch
 
-from sam2act_ms.geometry.synthetic import tabletop_observation
+from tests.synthetic_scenes import tabletop_observation
 from sam2act_ms.utils.io import write_json_atomic
 
-from .sam2act_plus import SAM2ActPlus, build_sam2act_plus, load_plus_config
+from sam2act_ms.models.sam2act_plus import SAM2ActPlus, build_sam2act_plus, load_plus_config
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs" / "model"
 SCALES = {"paper": CONFIGS / "sam2act_plus.yaml", "cpu": CONFIGS / "sam2act_plus_cpu.yaml"}

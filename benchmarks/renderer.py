@@ -1,4 +1,4 @@
-"""Benchmark of the observation pipeline: ``python -m sam2act_ms.geometry.bench [--sizes 224 112] [--repeats 5]``.
+"""Benchmark of the observation pipeline: ``python -m benchmarks.renderer [--sizes 224 112] [--repeats 5]``.
 
 Times, per sample (batch 1) and per batch of 8, on CPU and on CUDA when present: fusing five 128^2 RGB-D cameras
 (an analytic tabletop scene), rendering the three virtual views at each size with ``OrthoRenderer``, the same with
@@ -15,11 +15,11 @@ from typing import Callable
 import torch
 from torch import Tensor
 
-from .heatmap import HeatmapTo3D, gaussian_heatmaps
-from .pointcloud import CubeNormalizer, crop_to_bounds, fuse_cameras
-from .renderer import BACKGROUND_DEPTH, NUM_RENDER_CHANNELS, OrthoRenderer, pixel_location_channels
-from .synthetic import TABLETOP_CAMERAS, tabletop_observation
-from .views import NUM_VIEWS, pixel_indices, view_depths
+from sam2act_ms.geometry.heatmap import HeatmapTo3D, gaussian_heatmaps
+from sam2act_ms.geometry.pointcloud import CubeNormalizer, crop_to_bounds, fuse_cameras
+from sam2act_ms.geometry.renderer import BACKGROUND_DEPTH, NUM_RENDER_CHANNELS, OrthoRenderer, pixel_location_channels
+from tests.synthetic_scenes import TABLETOP_CAMERAS, tabletop_observation
+from sam2act_ms.geometry.views import NUM_VIEWS, pixel_indices, view_depths
 
 
 def splat_offsets(radius: int) -> list[tuple[int, int]]:

@@ -1,6 +1,6 @@
 """Scripted demonstrators by env id.
 
-A demonstrator gets a :class:`~tasks.demos.recorder.DemoRecorder` around a state-only env, a seed and an
+A demonstrator gets a :class:`~tasks.recording.recorder.DemoRecorder` around a state-only env, a seed and an
 optional variation. It resets the env itself (``env.reset(seed=seed, options={"variation": variation})``
 or without options when ``variation`` is None), drives it to completion and returns whether it solved
 the task. Task modules register theirs with ``@register_demonstrator("TaskId-v1")`` at import time;
@@ -12,12 +12,12 @@ import importlib
 from typing import TYPE_CHECKING, Callable
 
 if TYPE_CHECKING:
-    from tasks.demos.recorder import DemoRecorder
+    from tasks.recording.recorder import DemoRecorder
 
 Demonstrator = Callable[["DemoRecorder", int, "int | None"], bool]
 
 _DEMONSTRATORS: dict[str, Demonstrator] = {}
-_BUILTIN_MODULES = ("tasks", "tasks.demos.pick_cube")
+_BUILTIN_MODULES = ("tasks", "tasks.solvers.pick_cube")
 """Imported on first lookup: the project's task pack and the PickCube-v1 reference demonstrator."""
 
 
