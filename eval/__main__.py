@@ -22,6 +22,7 @@ from tqdm import tqdm
 from sam2act_ms.data.seeds import TEST_SEED_START
 from sam2act_ms.utils.cli import (InputError, check_input_file, check_output_dir, input_errors, make_parser,
                                   non_negative_int, positive_int)
+from sam2act_ms.utils.image import encode_png, tile
 from sam2act_ms.utils.io import write_bytes_atomic, write_json_atomic
 
 # torch, cv2, ManiSkill and the models are imported where they are used, after the command line is parsed, so
@@ -65,22 +66,14 @@ def strip_picture(frames: list[np.ndarray], label: str, per_row: int = 13) -> np
         image = np.ascontiguousarray(frame[..., :3]).copy()
         cv2.putText(image, str(i), (3, 12), cv2.FONT_HERSHEY_SIMPLEX, 0.35, (255, 255, 255), 1, cv2.LINE_AA)
         panels.append(image)
-    blank = np.zeros_like(panels[0])
-    panels += [blank] * (-len(panels) % per_row if len(panels) > per_row else 0)
-    rows = [np.concatenate(panels[i:i + per_row], axis=1) for i in range(0, len(panels), per_row)]
-    strip = np.concatenate(rows, axis=0)
+    strip = tile(panels, columns=min(per_row, len(panels)), fill=0)
     header = np.zeros((16, strip.shape[1], 3), np.uint8)
     cv2.putText(header, label, (3, 12), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1, cv2.LINE_AA)
     return np.concatenate([header, strip], axis=0)
 
 
 def write_png(path: Path, rgb: np.ndarray) -> None:
-    import cv2
-
-    ok, buf = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
-    if not ok:
-        raise RuntimeError(f"could not encode {path}")
-    write_bytes_atomic(path, buf.tobytes())
+    write_bytes_atomic(path, encode_png(rgb))
 
 
 def summarize(results: list[EpisodeResult]) -> dict:
@@ -115,7 +108,8 @@ def evaluate(checkpoint: str, tasks: list[str] | None, episodes: int, seed_start
     """Run (or resume) the evaluation -> the results dict (also ``<out>/<setting>/results.json``)."""
     import torch
 
-    from eval.rollout import EpisodeResult, Rollout, load_trained_policy
+    from eval.rollout import EpisodeResult, Rollout
+    from sam2act_ms.models.checkpoint import load_policy
     from tasks.perturbations.factors import SETTINGS
 
     if episodes < 1 or max_keyframes < 1:
@@ -126,7 +120,7 @@ def evaluate(checkpoint: str, tasks: list[str] | None, episodes: int, seed_start
             raise ValueError(f"unknown perturbation(s) {unknown}; valid: {list(SETTINGS)}")
     torch_device = torch.device("cuda" if device == "auto" and torch.cuda.is_available() else
                                 ("cpu" if device == "auto" else device))
-    policy, info = load_trained_policy(checkpoint, torch_device)
+    policy, info = load_policy(checkpoint, torch_device)
     data = info["data"]
     tasks = tasks or data.get("tasks")
     if not tasks:
@@ -205,7 +199,7 @@ def check_arguments(args) -> None:
         except ValueError as e:
             raise InputError(f"--perturbation: {e}") from e
     if args.tasks:
-        from tasks.generate import check_task
+        from tasks.solvers.registry import check_task
 
         for task in args.tasks:
             try:

@@ -18,31 +18,13 @@ import sapien
 import torch
 
 import tasks  # noqa: F401  (registers the task pack)
-from sam2act_ms.models.config import model_config_from_dict
-from sam2act_ms.models.policy import SAM2ActPolicy, build_policy
-from sam2act_ms.models.sam2act_plus import SAM2ActPlus, build_sam2act_plus, plus_config_from_dict
+from sam2act_ms.models.policy import SAM2ActPolicy
+from sam2act_ms.models.sam2act_plus import SAM2ActPlus
 from tasks.planner import PlanningFailed, ScriptedArm
 from tasks.recording.render import ObservationRenderer
 from tasks.memorybench.base import balanced_variation
-from trainer.common import load_checkpoint
 
 Policy = SAM2ActPolicy | SAM2ActPlus
-
-
-def load_trained_policy(path: str, device: torch.device) -> tuple[Policy, dict]:
-    """A stage-1 (SAM2Act) or stage-2 (SAM2Act+) training checkpoint -> the policy in eval mode and its record
-    (``stage``, ``step``, ``data``: cameras, image size, tasks, instructions)."""
-    state = load_checkpoint(path)
-    if state["stage"] == "stage1":
-        policy: Policy = build_policy(model_config_from_dict(state["model_config"]))
-    elif state["stage"] == "stage2":
-        policy = build_sam2act_plus(plus_config_from_dict(state["model_config"]))
-    else:
-        raise ValueError(f"{path}: unknown stage {state['stage']!r}; expected stage1 or stage2")
-    policy.load_state_dict(state["model"])
-    info = {k: state[k] for k in ("stage", "step", "saved_at") if k in state}
-    info["data"] = state.get("data", {})
-    return policy.to(device).eval(), info
 
 
 @dataclass
@@ -120,4 +102,4 @@ class Rollout:
         self.camera.close()
 
 
-__all__ = ["EpisodeResult", "Rollout", "load_trained_policy"]
+__all__ = ["EpisodeResult", "Rollout"]

@@ -13,10 +13,12 @@ import cv2
 import numpy as np
 import torch
 
-from eval.rollout import load_trained_policy
+from sam2act_ms.models.checkpoint import load_policy
 from sam2act_ms.data.replay import KeyframeReplay
+from sam2act_ms.utils.image import encode_png
 from sam2act_ms.utils.io import write_bytes_atomic
-from trainer.batch import AugmentConfig, model_batch, window_batch
+from trainer.batch import model_batch, window_batch
+from trainer.config import AugmentConfig
 from trainer.stage1 import heatmap_image
 from trainer.stage2 import memory_heatmap_image
 
@@ -42,7 +44,7 @@ def main() -> None:
     replay = KeyframeReplay(args.replay)
     cpu = torch.device("cpu")
     rows = []
-    policy, info = load_trained_policy(f"{args.run}/stage1/checkpoints/last.pt", cpu)
+    policy, info = load_policy(f"{args.run}/stage1/checkpoints/last.pt", cpu)
     sample = replay.transition_buffer(args.samples, torch.Generator().manual_seed(0)).sample()
     batch = model_batch(sample, replay.instructions, policy.instructions, policy.cfg, NO_AUGMENT, None, cpu)
     for i in range(args.samples):
@@ -50,7 +52,7 @@ def main() -> None:
         task = replay.env_ids[int(sample["task"][i])]
         rows.append(_labelled(heatmap_image(policy, one), f"stage 1 (step {info['step']}): {task}, keyframe "
                                                           f"{int(sample['keyframe'][i])}; top / front / side"))
-    plus, info = load_trained_policy(f"{args.run}/stage2/checkpoints/last.pt", cpu)
+    plus, info = load_policy(f"{args.run}/stage2/checkpoints/last.pt", cpu)
     window = plus.memory.cfg.default_window
     window = min(window, min(replay.chain_lengths()))
     sample = replay.window_buffer(window, 1, torch.Generator().manual_seed(0)).sample()
@@ -59,8 +61,7 @@ def main() -> None:
     task = replay.env_ids[int(sample["task"][0])]
     rows.append(_labelled(memory_heatmap_image(plus, batch), f"stage 2 (step {info['step']}): {task}, step {window} "
                                                              f"of a window, with memory"))
-    ok, buf = cv2.imencode(".png", cv2.cvtColor(np.concatenate(rows), cv2.COLOR_RGB2BGR))
-    write_bytes_atomic(args.out, buf.tobytes())
+    write_bytes_atomic(args.out, encode_png(np.concatenate(rows)))
     print(f"wrote {args.out}")
 
 

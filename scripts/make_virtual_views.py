@@ -16,6 +16,7 @@ import torch
 import tasks  # noqa: F401  (registers the MemoryBench envs)
 from sam2act_ms.geometry import VIEWS, CubeNormalizer, OrthoRenderer, crop_to_bounds, fuse_cameras, zoom_in
 from sam2act_ms.geometry.views import pixel_indices
+from sam2act_ms.utils.image import encode_png
 from sam2act_ms.utils.io import write_bytes_atomic
 
 CAMERAS = ("front", "left_shoulder", "right_shoulder", "overhead", "wrist")
@@ -88,11 +89,8 @@ def main() -> None:
                 "ring = open drawer's handle, also the zoom centre", (4, 17), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
                 (0, 0, 0), 1, cv2.LINE_AA)
     picture = np.concatenate([caption, picture])
-    ok, png = cv2.imencode(".png", cv2.cvtColor(picture, cv2.COLOR_RGB2BGR))
-    if not ok:
-        raise RuntimeError("PNG encoding failed")
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    write_bytes_atomic(args.out, png.tobytes())
+    write_bytes_atomic(args.out, encode_png(picture))
     print(f"wrote {args.out} ({picture.shape[1]}x{picture.shape[0]})")
 
 

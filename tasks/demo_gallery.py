@@ -15,7 +15,8 @@ from tqdm import tqdm
 
 import tasks
 from sam2act_ms.utils.cli import check_output_dir, input_errors, make_parser, non_negative_int
-from sam2act_ms.utils.io import atomic_path
+from sam2act_ms.utils.image import encode_png, tile
+from sam2act_ms.utils.io import write_bytes_atomic
 from tasks.solvers.registry import get_demonstrator
 from tasks.memorybench.base import CueStateCapture
 
@@ -39,7 +40,7 @@ def render_task_strip(env_id: str, seed: int = 0, size: int = 384) -> np.ndarray
         cv2.putText(image, name, (10, 28), cv2.FONT_HERSHEY_SIMPLEX, 0.8, (255, 255, 255), 2, cv2.LINE_AA)
         panels.append(image)
     view_env.close()
-    return np.concatenate(panels, axis=1)
+    return tile(panels, columns=len(panels))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -54,9 +55,7 @@ def main(argv: list[str] | None = None) -> int:
     for env_id in tqdm(args.task, desc="task gallery"):
         strip = render_task_strip(env_id, args.seed)
         path = args.out / f"task_{env_id.split('-')[0].lower()}.png"
-        with atomic_path(path) as tmp:
-            ok, buf = cv2.imencode(".png", cv2.cvtColor(strip, cv2.COLOR_RGB2BGR))
-            tmp.write_bytes(buf.tobytes())
+        write_bytes_atomic(path, encode_png(strip))
         print(f"wrote {path}")
     return 0
 

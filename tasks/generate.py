@@ -36,7 +36,6 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch
-from mani_skill.utils.registration import REGISTERED_ENVS
 from tqdm import tqdm
 
 from sam2act_ms.data.episode_file import (
@@ -52,7 +51,7 @@ from sam2act_ms.data.mcap_episode import write_episode_mcap
 from sam2act_ms.utils.cli import InputError, check_output_dir, input_errors, make_parser
 from sam2act_ms.utils.io import write_json_atomic
 from tasks.recording.recorder import DemoRecorder
-from tasks.solvers.registry import get_demonstrator, registered_demonstrators
+from tasks.solvers.registry import check_task, get_demonstrator
 from tasks.recording.render import ObservationRenderer
 from tasks.memorybench.base import balanced_variation
 
@@ -96,25 +95,6 @@ class GenerateConfig:
                 f"seeds {self.seed_start}..{end - 1} straddle TEST_SEED_START={TEST_SEED_START}: train seeds "
                 f"must stay below it and test seeds start at it"
             )
-
-
-def check_task(task: str, variation: int | None = None) -> None:
-    """Raise InputError (a ValueError) unless ``task`` is a ManiSkill env id with a registered demonstrator (and
-    ``variation``, if given, one of its variations)."""
-    known = registered_demonstrators()
-    if task not in known:
-        registered = "registered with ManiSkill but has no demonstrator" if task in REGISTERED_ENVS else "unknown"
-        raise InputError(f"task {task!r} is {registered}; registered tasks: {known}")
-    if task not in REGISTERED_ENVS:
-        raise ValueError(f"task {task!r} has a demonstrator but no ManiSkill env; did `import tasks` register it?")
-    if variation is not None:
-        env = gym.make(task, obs_mode="none", render_backend="none")
-        count = getattr(env.unwrapped, "num_variations", None)
-        env.close()
-        if count is None:
-            raise InputError(f"task {task!r} has no variations; leave --variation out")
-        if not 0 <= variation < count:
-            raise InputError(f"variation {variation} out of range for {task}: allowed 0..{count - 1}")
 
 
 def _failure_reason(recorder: DemoRecorder) -> str:

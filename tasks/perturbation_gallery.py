@@ -17,6 +17,7 @@ from tqdm import tqdm
 
 import tasks
 from sam2act_ms.utils.cli import check_output_file, input_errors, make_parser, non_negative_int, positive_int
+from sam2act_ms.utils.image import encode_png
 from sam2act_ms.utils.io import write_bytes_atomic
 from tasks.perturbations import SETTINGS, applicable_factors
 
@@ -68,10 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     with input_errors(parser):
         check_output_file(args.out, "--out")  # before minutes of rendering
     sheet = contact_sheet(render_settings(args.task, args.seeds, args.size), args.size, len(args.seeds))
-    ok, buffer = cv2.imencode(".png", cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_PNG_COMPRESSION, 9])
-    if not ok:
-        raise RuntimeError("could not encode the contact sheet as PNG")
-    write_bytes_atomic(args.out, buffer.tobytes())
+    write_bytes_atomic(args.out, encode_png(sheet, compression=9))
     print(f"wrote {args.out}")
     return 0
 

@@ -10,13 +10,14 @@ import pytest
 import torch
 
 import eval.__main__ as eval_cli
-from eval.rollout import Rollout, load_trained_policy
+from eval.rollout import Rollout
+from sam2act_ms.models.checkpoint import load_policy
 from sam2act_ms.data.episode_file import iter_episodes
 from sam2act_ms.models.config import ProprioConfig
 from sam2act_ms.models.policy import make_proprio
 from sam2act_ms.models.sam2act_plus import SAM2ActPlus
 from trainer import stage1
-from trainer.common import DataConfig, OptimConfig, RunConfig
+from trainer.config import DataConfig, OptimConfig, RunConfig
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -134,7 +135,7 @@ def test_stage2_checkpoint_loads_as_sam2act_plus_and_bad_input_is_named(checkpoi
         data=DataConfig(demos=str(memorybench_demos), tasks=["ReopenDrawer-v1"],
                         replay=str(checkpoint.parents[2] / "replay"), starts_every=20),
         optim=OptimConfig(warmup_steps=1), run=RunConfig(dir=str(run_dir), steps=1, image_every=0, device="cpu")))
-    policy, info = load_trained_policy(str(run_dir / "checkpoints/last.pt"), torch.device("cpu"))
+    policy, info = load_policy(str(run_dir / "checkpoints/last.pt"), torch.device("cpu"))
     assert isinstance(policy, SAM2ActPlus) and info["stage"] == "stage2" and not policy.training
     assert info["data"]["image_size"] == 64 and info["data"]["tasks"] == ["ReopenDrawer-v1"]
     # the library's own checks (the command line's one-line errors: tests/test_cli_errors.py)

@@ -18,7 +18,8 @@ import trainer.stage1 as stage1
 from eval.offline import load_eval_episodes, offline_metrics, scalar_metrics
 from sam2act_ms.data.episode_file import iter_episodes
 from sam2act_ms.models.policy import KeyframePrediction
-from trainer.common import DataConfig, OptimConfig, RunConfig, load_checkpoint
+from sam2act_ms.models.checkpoint import load_checkpoint
+from trainer.config import DataConfig, OptimConfig, RunConfig
 
 REPO = Path(__file__).resolve().parents[1]
 TASKS = ["ReopenDrawer-v1", "PutBlockBack-v1"]
@@ -234,7 +235,8 @@ def test_stage2_evaluates_the_sam2act_plus(eval_run, memorybench_demos, tmp_path
                                      optim=OptimConfig(warmup_steps=1), run=base.run))
     evals = lines(tmp_path / "s2", "eval/")
     assert [r["step"] for r in evals] == [1] and "eval/ReopenDrawer-v1/fine_cm_median" in evals[0]
-    from trainer.common import Dist, offline_evaluator
+    from trainer.distributed import Dist
+    from trainer.evaluation import offline_evaluator
 
     cpu = Dist(0, 1, torch.device("cpu"))
     with pytest.raises(ValueError, match="run.eval_every=1 needs data.eval_demos"):
@@ -282,7 +284,7 @@ def test_cli_writes_the_report_and_names_bad_input(eval_run, memorybench_demos, 
 
 def test_eval_settings_never_block_a_resume():
     from sam2act_ms.utils.config import to_dict
-    from trainer.common import compare_configs
+    from trainer.config import compare_configs
 
     cfg = stage1_config(Path("demos"), Path("runs/x"), 2, eval_every=5)
     saved = to_dict(cfg)

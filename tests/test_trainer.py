@@ -18,7 +18,8 @@ import trainer.batch
 from sam2act_ms.data.replay import KeyframeReplay
 import trainer.stage1 as stage1
 import trainer.stage2 as stage2
-from trainer.common import DataConfig, OptimConfig, RunConfig, load_checkpoint, load_train_config
+from sam2act_ms.models.checkpoint import load_checkpoint
+from trainer.config import AugmentConfig, DataConfig, OptimConfig, RunConfig, load_train_config
 
 REPO = Path(__file__).resolve().parents[1]
 TASKS = ["ReopenDrawer-v1", "PutBlockBack-v1"]
@@ -43,6 +44,14 @@ def stage2_config(demos: Path, init: Path, run_dir: Path, steps: int) -> stage2.
 
 def metrics(run_dir: Path) -> list[dict]:
     return [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+
+
+def tensorboard_scalars(run_dir: Path, tag: str) -> list[tuple[int, float]]:
+    """(step, value) of every ``tag`` event a tensorboard reader shows for the run, in the order it shows them."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    events = EventAccumulator(str(run_dir / "tensorboard")).Reload()
+    return [(e.step, e.value) for e in events.Scalars(tag)]
 
 
 def weights(run_dir: Path) -> dict[str, torch.Tensor]:
@@ -112,16 +121,18 @@ def test_run_resumed_after_a_crash_equals_an_uninterrupted_one(straight_run, mem
                                                               monkeypatch):
     straight, _ = straight_run
     real_batch = trainer.batch.model_batch
-    monkeypatch.setattr(stage1, "model_batch", on_call(3, crash, real_batch))  # in step 3
+    monkeypatch.setattr(stage1, "model_batch", on_call(4, crash, real_batch))  # in step 4, step 3 logged
     resumed = tmp_path / "resumed"
     with pytest.raises(RuntimeError, match="simulated crash"):
         stage1.train(stage1_config(memorybench_demos, resumed, 4))
     assert load_checkpoint(resumed / "checkpoints/last.pt")["step"] == 2
+    assert [m["step"] for m in metrics(resumed)] == [1, 2, 3]
     monkeypatch.setattr(stage1, "model_batch", real_batch)
     summary = stage1.train(stage1_config(memorybench_demos, resumed, 4))  # picks up last.pt at step 2
     assert summary["resumed_from"] == 2
     assert_same_weights(weights(resumed), weights(straight))
-    assert metrics(resumed) == metrics(straight)  # the lines of the crashed step 3 were dropped and redone
+    assert metrics(resumed) == metrics(straight)  # the line of step 3, after the checkpoint, was dropped and redone
+    assert tensorboard_scalars(resumed, "train/loss") == tensorboard_scalars(straight, "train/loss")
 
 
 def test_stop_request_checkpoints_and_the_rerun_finishes_identically(straight_run, memorybench_demos, tmp_path,
@@ -142,7 +153,7 @@ def test_stop_request_checkpoints_and_the_rerun_finishes_identically(straight_ru
 @pytest.mark.parametrize("optimizer, lr_per_sample", [("adamw", 2.5e-4), ("lamb", 2.5e-3)])
 def test_stage1_learns_the_demos(memorybench_demos, tmp_path, optimizer, lr_per_sample):
     cfg = stage1_config(memorybench_demos, tmp_path / "learn", 30, image_every=0)
-    cfg = dataclasses.replace(cfg, augment=trainer.batch.AugmentConfig(enabled=False),
+    cfg = dataclasses.replace(cfg, augment=AugmentConfig(enabled=False),
                               optim=dataclasses.replace(cfg.optim, name=optimizer, lr_per_sample=lr_per_sample),
                               run=dataclasses.replace(cfg.run, log_every=5, checkpoint_every=30))
     stage1.train(cfg)
@@ -217,7 +228,7 @@ def test_stage2_trains_only_the_memory_and_coarse_upsampler_and_resumes(straight
 def test_bad_settings_raise_clear_errors(straight_run, memorybench_demos, tmp_path):
     straight, _ = straight_run
     with pytest.raises(ValueError, match="batch_size=5 must be divisible"):
-        from trainer.common import per_rank_batch
+        from trainer.distributed import per_rank_batch
         per_rank_batch(5, 2)
     changed = stage1_config(memorybench_demos, straight, 4)
     changed = dataclasses.replace(changed, optim=dataclasses.replace(changed.optim, weight_decay=0.5))
@@ -245,7 +256,7 @@ def test_bad_settings_raise_clear_errors(straight_run, memorybench_demos, tmp_pa
 
 
 def test_an_ignored_sigint_stays_ignored_and_sigterm_still_stops():
-    from trainer.common import GracefulStop
+    from trainer.distributed import GracefulStop
 
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:

@@ -1,27 +1,34 @@
-"""Replay samples (``sam2act_ms.data.replay``) -> the policy's training batches."""
+"""The trainer's data: the replay of keyframe transitions (``sam2act_ms.data.replay``) and its samples turned into
+the policy's training batches."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from pathlib import Path
 from typing import Sequence
 
 import torch
 from tensordict import TensorDictBase
 from torch import Tensor
 
+from sam2act_ms.data.replay import KeyframeReplay, build_replay
 from sam2act_ms.geometry import SceneBounds, fuse_cameras, se3_augment
 from sam2act_ms.models.config import SAM2ActConfig
 from sam2act_ms.models.language import InstructionEmbeddings
 from sam2act_ms.models.policy import make_proprio
+from sam2act_ms.utils.cli import InputError
+from trainer.config import AugmentConfig, DataConfig
+from trainer.distributed import Dist
 
 
-@dataclass
-class AugmentConfig:
-    """RVT-2's SE(3) augmentation of cloud and target, drawn per sample (stage 1) or per window (stage 2)."""
-
-    enabled: bool = True
-    trans_range: float = 0.125  # x (scene bounds size) per axis: +-12.5 cm for the 1 m cube
-    yaw_range_deg: float = 45.0
-    per_window: bool = True  # stage 2: one draw for all steps of a window (False: a draw per step)
+def open_replay(data: DataConfig, cameras: list[str], ctx: Dist) -> KeyframeReplay:
+    """Rank 0 builds (or reuses) the memory-mapped replay of ``data.tasks``; then every rank opens the same files
+    read-only."""
+    if not data.tasks:
+        raise InputError("data.tasks is empty; name at least one task, e.g. ReopenDrawer-v1")
+    if ctx.is_main:
+        build_replay([Path(data.demos) / task for task in data.tasks], data.replay, cameras, data.starts_every,
+                     data.episodes_per_task, progress=True)
+    ctx.barrier()
+    return KeyframeReplay(data.replay)
 
 
 def model_batch(sample: TensorDictBase, instructions: Sequence[str], embeddings: InstructionEmbeddings,
@@ -61,4 +68,4 @@ def window_batch(sample: TensorDictBase, num_windows: int, instructions: Sequenc
     return {k: v.unflatten(0, (num_windows, -1)) for k, v in flat.items()}
 
 
-__all__ = ["AugmentConfig", "model_batch", "window_batch"]
+__all__ = ["model_batch", "open_replay", "window_batch"]

@@ -34,7 +34,8 @@ def profile(replay_path: str, model_path: str, batch_size: int, repeats: int) ->
     from sam2act_ms.data.replay import KeyframeReplay
     from sam2act_ms.models.config import load_model_config
     from sam2act_ms.models.policy import build_policy
-    from trainer.batch import AugmentConfig, model_batch
+    from trainer.batch import model_batch
+    from trainer.config import AugmentConfig
 
     torch.manual_seed(0)
     cfg = load_model_config(model_path)

@@ -18,14 +18,17 @@ from torch import nn
 from sam2act_ms.geometry import project_to_views
 from sam2act_ms.models.config import load_model_config
 from sam2act_ms.models.policy import SAM2ActPolicy, build_policy
-from trainer.batch import AugmentConfig, model_batch
-from trainer.common import (
-    DataConfig, OptimConfig, RunConfig, Session, build_optimizer, check_positive, cli, clip_and_step,
-    close_distributed, heatmap_picture, init_distributed, offline_evaluator, open_replay, per_rank_batch,
-    rank_generators, wrap_ddp,
-)
+from trainer.batch import model_batch, open_replay
+from trainer.checkpoint import resume, save_checkpoint
+from trainer.cli import cli
+from trainer.config import AugmentConfig, DataConfig, OptimConfig, RunConfig, check_positive
+from trainer.distributed import (GracefulStop, close_distributed, init_distributed, per_rank_batch, rank_generators,
+                                 wrap_ddp)
+from trainer.evaluation import due, offline_evaluator
+from trainer.optim import build_optimizer, clip_and_step
+from trainer.run_log import RunLog, completed_summary, heatmap_picture
 
-log = logging.getLogger("trainer.stage1")
+logger = logging.getLogger("trainer.stage1")
 
 
 @dataclass
@@ -65,40 +68,50 @@ def heatmap_image(policy: SAM2ActPolicy, batch: dict[str, torch.Tensor]) -> torc
 
 def train(cfg: Stage1Config) -> dict:
     """Run (or resume) stage 1 -> the run summary (also written to ``<run.dir>/summary.json``)."""
-    check_positive(batch_size=cfg.batch_size, steps=cfg.run.steps, log_every=cfg.run.log_every,
-                   checkpoint_every=cfg.run.checkpoint_every)
-    ctx = init_distributed(cfg.run.device)
+    run = cfg.run
+    check_positive(batch_size=cfg.batch_size, steps=run.steps, log_every=run.log_every,
+                   checkpoint_every=run.checkpoint_every)
+    ctx = init_distributed(run.device)
     try:
         model_cfg = load_model_config(cfg.model, cfg.model_overrides)
-        local_batch = per_rank_batch(cfg.batch_size, ctx.world_size)
-        replay = open_replay(cfg.data, list(model_cfg.render.cameras), ctx)
-
-        torch.manual_seed(cfg.run.seed)  # the same initial weights on every rank
+        cameras = list(model_cfg.render.cameras)
+        replay = open_replay(cfg.data, cameras, ctx)
+        torch.manual_seed(run.seed)  # the same initial weights on every rank
         policy = build_policy(model_cfg).to(ctx.device).train()
         params = [p for p in policy.parameters() if p.requires_grad]
-        optimizer, scheduler = build_optimizer(iter(params), cfg.optim, cfg.batch_size, cfg.run.steps)
-        generators = rank_generators(cfg.run.seed, ctx.rank)
-        torch.manual_seed(cfg.run.seed + ctx.rank)  # this rank's dropout and fine-view noise
-        session = Session("stage1", cfg, model_cfg, policy, optimizer, scheduler, generators, replay, ctx)
-        start = session.resume()
-        evaluate = offline_evaluator(policy, list(model_cfg.render.cameras), cfg, ctx)
-        buffer = replay.transition_buffer(local_batch, generators["sampler"], cfg.data.chain_fraction,
-                                          cfg.data.task_uniform)
+        optimizer, scheduler = build_optimizer(params, cfg.optim, cfg.batch_size, run.steps)
+        generators = rank_generators(run.seed, ctx.rank)  # which samples this rank draws, how it augments them
+        torch.manual_seed(run.seed + ctx.rank)  # this rank's dropout and fine-view noise
+        start = resume("stage1", cfg, policy, optimizer, scheduler, generators, replay, ctx)
+        if (done := completed_summary(run.dir, start, run.steps)) is not None:
+            return done
+        evaluate = offline_evaluator(policy, cameras, cfg, ctx)
+        buffer = replay.transition_buffer(per_rank_batch(cfg.batch_size, ctx.world_size), generators["sampler"],
+                                          cfg.data.chain_fraction, cfg.data.task_uniform)
         model = wrap_ddp(PolicyLoss(policy), ctx)
-        last_batch: dict[str, torch.Tensor] = {}
-
-        def train_step(step: int) -> dict[str, float]:
-            batch = model_batch(buffer.sample(), replay.instructions, policy.instructions, model_cfg,
-                                cfg.augment, generators["augment"], ctx.device)
-            loss, metrics = model(batch)
-            metrics["grad_norm"] = clip_and_step(loss, optimizer, scheduler, params, cfg.optim.grad_clip)
-            metrics["lr"] = scheduler.get_last_lr()[0]
-            last_batch.update(batch)
-            return metrics
-
-        return session.train(start, train_step, "train/coarse_heatmap", lambda: heatmap_image(policy, last_batch),
-                             {"batch_size": cfg.batch_size, "transitions": len(replay), "tasks": replay.env_ids},
-                             evaluate)
+        record = RunLog("stage1", cfg, start, ctx)
+        step, stopped = start, False
+        with GracefulStop() as stop:
+            for step in range(start + 1, run.steps + 1):  # step: the number of optimizer steps done after it
+                batch = model_batch(buffer.sample(), replay.instructions, policy.instructions, model_cfg,
+                                    cfg.augment, generators["augment"], ctx.device)
+                loss, metrics = model(batch)
+                metrics["grad_norm"] = clip_and_step(loss, optimizer, scheduler, params, cfg.optim.grad_clip)
+                metrics["lr"] = scheduler.get_last_lr()[0]
+                record.train_step(step, metrics)
+                if ctx.is_main and due(step, run.image_every, -1):
+                    record.image(step, "train/coarse_heatmap", heatmap_image(policy, batch))
+                if evaluate is not None and due(step, run.eval_every, run.steps):
+                    record.scalars(step, evaluate(step), "eval")  # before the checkpoint: a resume never skips one
+                stopped = stop.agreed(ctx)
+                if due(step, run.checkpoint_every, run.steps) or stopped:
+                    save_checkpoint("stage1", step, cfg, model_cfg, policy, optimizer, scheduler, generators,
+                                    replay, ctx)
+                if stopped:
+                    logger.warning("stopped at step %d; run the same command again to resume", step)
+                    break
+        return record.finish(step, stopped, {"batch_size": cfg.batch_size, "transitions": len(replay),
+                                             "tasks": replay.env_ids})
     finally:
         close_distributed()
 

@@ -20,12 +20,17 @@ from sam2act_ms.geometry import project_to_views
 from sam2act_ms.models.sam2act_plus import SAM2ActPlus, build_sam2act_plus, load_plus_config
 from sam2act_ms.utils.cli import InputError
 from sam2act_ms.utils.config import to_dict
-from trainer.batch import AugmentConfig, window_batch
-from trainer.common import (
-    DataConfig, OptimConfig, RunConfig, Session, build_optimizer, check_positive, cli, clip_and_step,
-    close_distributed, config_differences, heatmap_picture, init_distributed, load_checkpoint, open_replay,
-    offline_evaluator, per_rank_batch, rank_generators, wrap_ddp,
-)
+from sam2act_ms.models.checkpoint import load_checkpoint
+from trainer.batch import open_replay, window_batch
+from trainer.checkpoint import resume, save_checkpoint
+from trainer.cli import cli
+from trainer.config import (AugmentConfig, DataConfig, OptimConfig, RunConfig, check_positive,
+                            config_differences)
+from trainer.distributed import (GracefulStop, close_distributed, init_distributed, per_rank_batch, rank_generators,
+                                 wrap_ddp)
+from trainer.evaluation import due, offline_evaluator
+from trainer.optim import build_optimizer, clip_and_step
+from trainer.run_log import RunLog, completed_summary, heatmap_picture
 
 log = logging.getLogger("trainer.stage2")
 
@@ -94,42 +99,51 @@ def memory_heatmap_image(plus: SAM2ActPlus, batch: dict[str, torch.Tensor]) -> t
 
 def train(cfg: Stage2Config) -> dict:
     """Run (or resume) stage 2 -> the run summary (also written to ``<run.dir>/summary.json``)."""
-    check_positive(windows=cfg.windows, steps=cfg.run.steps, log_every=cfg.run.log_every,
-                   checkpoint_every=cfg.run.checkpoint_every)
-    ctx = init_distributed(cfg.run.device)
+    run = cfg.run
+    check_positive(windows=cfg.windows, steps=run.steps, log_every=run.log_every,
+                   checkpoint_every=run.checkpoint_every)
+    ctx = init_distributed(run.device)
     try:
-        torch.manual_seed(cfg.run.seed)  # the same fresh memory weights on every rank
+        torch.manual_seed(run.seed)  # the same fresh memory weights on every rank
         plus = build_from_stage1(cfg).to(ctx.device).train()
         plus_cfg = plus.policy.cfg
+        cameras = list(plus_cfg.render.cameras)
         window = window_length(cfg, plus)
         local_windows = per_rank_batch(cfg.windows, ctx.world_size, "windows")
-        replay = open_replay(cfg.data, list(plus_cfg.render.cameras), ctx)
-
+        replay = open_replay(cfg.data, cameras, ctx)
         params = list(plus.stage2_parameters())
-        optimizer, scheduler = build_optimizer(iter(params), cfg.optim, cfg.windows * window, cfg.run.steps)
-        generators = rank_generators(cfg.run.seed, ctx.rank)
-        torch.manual_seed(cfg.run.seed + ctx.rank)
-        session = Session("stage2", cfg, plus_cfg, plus, optimizer, scheduler, generators, replay, ctx)
-        start = session.resume()
-        evaluate = offline_evaluator(plus, list(plus_cfg.render.cameras), cfg, ctx)
+        optimizer, scheduler = build_optimizer(params, cfg.optim, cfg.windows * window, run.steps)
+        generators = rank_generators(run.seed, ctx.rank)  # which windows this rank draws, how it augments them
+        torch.manual_seed(run.seed + ctx.rank)
+        start = resume("stage2", cfg, plus, optimizer, scheduler, generators, replay, ctx)
+        if (done := completed_summary(run.dir, start, run.steps)) is not None:
+            return done
+        evaluate = offline_evaluator(plus, cameras, cfg, ctx)
         buffer = replay.window_buffer(window, local_windows, generators["sampler"])
         model = wrap_ddp(plus, ctx)  # SAM2ActPlus.forward is forward_window
-        last_batch: dict[str, torch.Tensor] = {}
-
-        def train_step(step: int) -> dict[str, float]:
-            batch = window_batch(buffer.sample(), local_windows, replay.instructions, plus.policy.instructions,
-                                 plus_cfg, cfg.augment, generators["augment"], ctx.device)
-            loss, metrics = model(batch)
-            metrics["grad_norm"] = clip_and_step(loss, optimizer, scheduler, params, cfg.optim.grad_clip)
-            metrics["lr"] = scheduler.get_last_lr()[0]
-            last_batch.update(batch)
-            return metrics
-
-        return session.train(start, train_step, "train/memory_heatmap",
-                             lambda: memory_heatmap_image(plus, last_batch),
-                             {"windows": cfg.windows, "window": window, "init": cfg.init,
-                              "chains": len(replay.chain_lengths()), "tasks": replay.env_ids},
-                             evaluate)
+        record = RunLog("stage2", cfg, start, ctx)
+        step, stopped = start, False
+        with GracefulStop() as stop:
+            for step in range(start + 1, run.steps + 1):  # step: the number of optimizer steps done after it
+                batch = window_batch(buffer.sample(), local_windows, replay.instructions, plus.policy.instructions,
+                                     plus_cfg, cfg.augment, generators["augment"], ctx.device)
+                loss, metrics = model(batch)
+                metrics["grad_norm"] = clip_and_step(loss, optimizer, scheduler, params, cfg.optim.grad_clip)
+                metrics["lr"] = scheduler.get_last_lr()[0]
+                record.train_step(step, metrics)
+                if ctx.is_main and due(step, run.image_every, -1):
+                    record.image(step, "train/memory_heatmap", memory_heatmap_image(plus, batch))
+                if evaluate is not None and due(step, run.eval_every, run.steps):
+                    record.scalars(step, evaluate(step), "eval")  # before the checkpoint: a resume never skips one
+                stopped = stop.agreed(ctx)
+                if due(step, run.checkpoint_every, run.steps) or stopped:
+                    save_checkpoint("stage2", step, cfg, plus_cfg, plus, optimizer, scheduler, generators, replay,
+                                    ctx)
+                if stopped:
+                    log.warning("stopped at step %d; run the same command again to resume", step)
+                    break
+        return record.finish(step, stopped, {"windows": cfg.windows, "window": window, "init": cfg.init,
+                                             "chains": len(replay.chain_lengths()), "tasks": replay.env_ids})
     finally:
         close_distributed()
 

@@ -18,11 +18,13 @@ Batch (the data layer builds it; augmentation happens before the model)::
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import logging
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping
+from pathlib import Path
+from typing import Any, Callable, Iterator, Mapping
 
 import torch
 import torch.nn as nn
@@ -32,7 +34,10 @@ from torch import Tensor
 from sam2act_ms.geometry import (CubeNormalizer, HeatmapTo3D, OrthoRenderer, SceneBounds, crop_to_bounds,
                                  fuse_cameras, gaussian_heatmaps, project_to_views, zoom_in, zoom_out)
 
-from .config import ProprioConfig, SAM2ActConfig
+from sam2act_ms.utils.cli import InputError
+
+from .checkpoint import load_checkpoint
+from .config import ProprioConfig, SAM2ActConfig, model_config_from_dict
 from .language import InstructionEmbeddings
 from .mvt import BranchFeatures, MVTBranch
 from .rotation import bins_to_quaternion, quaternion_to_bins
@@ -123,7 +128,31 @@ def make_proprio(fingers: Tensor, keyframe_index: int | Tensor, cfg: ProprioConf
     ], dim=1)
 
 
-class SAM2ActPolicy(nn.Module):
+@contextlib.contextmanager
+def eval_mode(module: nn.Module) -> Iterator[None]:
+    """``module`` in eval mode inside, its own train/eval mode back after."""
+    was_training = module.training
+    module.eval()
+    try:
+        yield
+    finally:
+        module.train(was_training)
+
+
+class KeyframeActor:
+    """What acting needs of a policy: ``predict_keyframe`` (one keyframe step) and ``reset`` (a new episode)."""
+
+    @torch.no_grad()
+    def predict(self, obs: Mapping[str, Any], instruction: str) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+        """ManiSkill rgb+depth observation (batched) + instruction -> the next keyframe action, world frame:
+        position_xyz (B, 3), quaternion (B, 4) wxyz, gripper_open (B,) bool, ignore_collision (B,) bool.
+
+        Each call is one keyframe step of the current episode (the time feature counts the calls since
+        ``reset()``; SAM2Act+ also keeps the step's memory)."""
+        return self.predict_keyframe(obs, instruction).action()
+
+
+class SAM2ActPolicy(KeyframeActor, nn.Module):
     def __init__(self, cfg: SAM2ActConfig):
         super().__init__()
         cfg.validate()
@@ -276,27 +305,30 @@ class SAM2ActPolicy(nn.Module):
         self.keyframe_index = 0
 
     @torch.no_grad()
-    def predict(self, obs: Mapping[str, Any], instruction: str) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-        """ManiSkill rgb+depth observation (batched) + instruction -> the next keyframe action, world frame:
-        position_xyz (B, 3), quaternion (B, 4) wxyz, gripper_open (B,) bool, ignore_collision (B,) bool.
-
-        Each call is one keyframe step: the time feature uses the number of calls since ``reset()``.
-        """
-        return self.predict_keyframe(obs, instruction).action()
-
-    @torch.no_grad()
-    def predict_keyframe(self, obs: Mapping[str, Any], instruction: str) -> KeyframePrediction:
-        """``predict`` with the coarse branch's point too (one keyframe step)."""
-        device = next(self.parameters()).device
-        batch = self.batch_from_obs(obs, instruction, device)
-        was_training = self.training
-        self.eval()
-        try:
-            out = self(batch, use_targets=False)
-        finally:
-            self.train(was_training)
+    def predict_keyframe(self, obs: Mapping[str, Any], instruction: str,
+                         coarse_step: Callable[[dict[str, Tensor]], CoarseOutput] | None = None
+                         ) -> KeyframePrediction:
+        """``predict`` with the coarse branch's point too (one keyframe step). ``coarse_step(batch)``: the coarse
+        branch to act with (SAM2Act+ passes its memory-conditioned step); by default the policy's own."""
+        batch = self.batch_from_obs(obs, instruction, next(self.parameters()).device)
+        with eval_mode(self):
+            out = self(batch, use_targets=False, coarse=None if coarse_step is None else coarse_step(batch))
         self.keyframe_index += 1
         return KeyframePrediction.from_output(out)
+
+    @classmethod
+    def from_checkpoint(cls, path: str | Path, device: str | torch.device = "cpu") -> "SAM2ActPolicy":
+        """The SAM2Act network a stage-1 run saved (``trainer.stage1``'s ``checkpoints/*.pt``), in eval mode."""
+        return cls.from_state(load_checkpoint(path), path).to(device).eval()
+
+    @classmethod
+    def from_state(cls, state: dict, path: str | Path = "checkpoint") -> "SAM2ActPolicy":
+        if state["stage"] != "stage1":
+            raise InputError(f"{path} is a {state['stage']} checkpoint; SAM2ActPolicy loads stage1 ones "
+                             "(SAM2ActPlus.from_checkpoint loads stage2)")
+        policy = build_policy(model_config_from_dict(state["model_config"]))
+        policy.load_state_dict(state["model"])
+        return policy
 
     def batch_from_obs(self, obs: Mapping[str, Any], instruction: str, device: torch.device) -> dict[str, Tensor]:
         """The model-input part of a batch from a ManiSkill observation at the current keyframe index."""

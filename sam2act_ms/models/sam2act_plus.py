@@ -33,7 +33,8 @@ from sam2act_ms.utils.config import apply_overrides, from_dict, load_yaml
 from .config import SAM2ActConfig
 from .memory import CoarseMemory, MemoryConfig
 from .mvt import NUM_VIEWS
-from .policy import CoarseOutput, KeyframePrediction, SAM2ActPolicy, build_policy
+from .checkpoint import load_checkpoint
+from .policy import CoarseOutput, KeyframeActor, KeyframePrediction, SAM2ActPolicy, build_policy, eval_mode
 
 
 @dataclass
@@ -88,7 +89,7 @@ def _deep_merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
     return merged
 
 
-class SAM2ActPlus(nn.Module):
+class SAM2ActPlus(KeyframeActor, nn.Module):
     """``policy`` (a SAM2Act network, usually stage-1 trained) + coarse-branch memory. Module docstring: the steps."""
 
     def __init__(self, policy: SAM2ActPolicy, cfg: MemoryConfig):
@@ -151,25 +152,25 @@ class SAM2ActPlus(nn.Module):
 
     # ----------------------------------------------------------------------------------------------- acting
     @torch.no_grad()
-    def predict(self, obs: Mapping[str, Any], instruction: str) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-        """``SAM2ActPolicy.predict`` with the memory: one keyframe step of the current episode; the bank keeps
-        this step's memory for the next ones. -> position_xyz (B, 3) world, quaternion (B, 4) wxyz,
-        gripper_open (B,) bool, ignore_collision (B,) bool."""
-        return self.predict_keyframe(obs, instruction).action()
-
-    @torch.no_grad()
     def predict_keyframe(self, obs: Mapping[str, Any], instruction: str) -> KeyframePrediction:
-        """``predict`` with the (memory-conditioned) coarse branch's point too."""
-        device = next(self.parameters()).device
-        batch = self.policy.batch_from_obs(obs, instruction, device)
-        was_training = self.training
-        self.eval()
-        try:
-            out = self.policy(batch, use_targets=False, coarse=self.forward_coarse(batch))
-        finally:
-            self.train(was_training)
-        self.policy.keyframe_index += 1
-        return KeyframePrediction.from_output(out)
+        """``SAM2ActPolicy.predict_keyframe`` with the memory-conditioned coarse step: the bank keeps this step's
+        memory for the next steps of the episode."""
+        with eval_mode(self):
+            return self.policy.predict_keyframe(obs, instruction, coarse_step=self.forward_coarse)
+
+    @classmethod
+    def from_checkpoint(cls, path: str | Path, device: str | torch.device = "cpu") -> "SAM2ActPlus":
+        """The SAM2Act+ network a stage-2 run saved (``trainer.stage2``'s ``checkpoints/*.pt``), in eval mode."""
+        return cls.from_state(load_checkpoint(path), path).to(device).eval()
+
+    @classmethod
+    def from_state(cls, state: dict, path: str | Path = "checkpoint") -> "SAM2ActPlus":
+        if state["stage"] != "stage2":
+            raise InputError(f"{path} is a {state['stage']} checkpoint; SAM2ActPlus loads stage2 ones "
+                             "(SAM2ActPolicy.from_checkpoint loads stage1)")
+        plus = build_sam2act_plus(plus_config_from_dict(state["model_config"]))
+        plus.load_state_dict(state["model"])
+        return plus
 
 
 def _window_length(window_batch: Mapping[str, Tensor]) -> int:

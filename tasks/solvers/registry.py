@@ -9,6 +9,11 @@ the task. Task modules register theirs with ``@register_demonstrator("TaskId-v1"
 from __future__ import annotations
 
 import importlib
+
+import gymnasium as gym
+from mani_skill.utils.registration import REGISTERED_ENVS
+
+from sam2act_ms.utils.cli import InputError
 from typing import TYPE_CHECKING, Callable
 
 if TYPE_CHECKING:
@@ -43,3 +48,22 @@ def get_demonstrator(env_id: str) -> Demonstrator:
     if env_id not in _DEMONSTRATORS:
         raise ValueError(f"no demonstrator for task {env_id!r}; registered tasks: {known}")
     return _DEMONSTRATORS[env_id]
+
+
+def check_task(task: str, variation: int | None = None) -> None:
+    """Raise InputError (a ValueError) unless ``task`` is a ManiSkill env id with a registered demonstrator (and
+    ``variation``, if given, one of its variations)."""
+    known = registered_demonstrators()
+    if task not in known:
+        registered = "registered with ManiSkill but has no demonstrator" if task in REGISTERED_ENVS else "unknown"
+        raise InputError(f"task {task!r} is {registered}; registered tasks: {known}")
+    if task not in REGISTERED_ENVS:
+        raise ValueError(f"task {task!r} has a demonstrator but no ManiSkill env; did `import tasks` register it?")
+    if variation is not None:
+        env = gym.make(task, obs_mode="none", render_backend="none")
+        count = getattr(env.unwrapped, "num_variations", None)
+        env.close()
+        if count is None:
+            raise InputError(f"task {task!r} has no variations; leave --variation out")
+        if not 0 <= variation < count:
+            raise InputError(f"variation {variation} out of range for {task}: allowed 0..{count - 1}")

@@ -1,0 +1,83 @@
+"""The trainer's small parts on their own: the learning-rate schedule, the picture tiling, the policy loaders'
+stage check."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from sam2act_ms.models.checkpoint import load_checkpoint
+from sam2act_ms.utils.cli import InputError
+from sam2act_ms.utils.image import tile
+from trainer.config import OptimConfig
+from trainer.optim import build_optimizer
+
+
+@pytest.mark.parametrize("warmup, total", [(5, 20), (1, 10), (0, 7)])
+def test_schedule_is_linear_warmup_then_cosine_to_the_floor(warmup, total):
+    cfg = OptimConfig(name="adamw", lr_per_sample=1e-3, warmup_steps=warmup, min_lr_ratio=0.01)
+    optimizer, scheduler = build_optimizer([torch.nn.Parameter(torch.zeros(2))], cfg, 4, total)
+    seen = []
+    for _ in range(total):
+        seen.append(optimizer.param_groups[0]["lr"])
+        optimizer.step()
+        scheduler.step()
+    lr = 4e-3
+    w = max(0, min(warmup, total - 1))
+    expected = [lr * (s + 1) / w if s < w else
+                lr * (0.01 + 0.99 * 0.5 * (1 + math.cos(math.pi * (s - w) / max(1, total - w))))
+                for s in range(total)]
+    assert seen == pytest.approx(expected, rel=1e-9, abs=1e-15)
+    assert seen[-1] > lr * 0.01 and max(seen) == pytest.approx(lr)
+
+
+def test_schedule_resumes_exactly_from_its_state():
+    cfg = OptimConfig(name="adamw", lr_per_sample=1e-3, warmup_steps=3)
+    param = torch.nn.Parameter(torch.zeros(2))
+    optimizer, scheduler = build_optimizer([param], cfg, 1, 12)
+    for _ in range(5):
+        optimizer.step()
+        scheduler.step()
+    saved = scheduler.state_dict(), optimizer.state_dict()
+    straight = []
+    for _ in range(7):
+        optimizer.step()
+        scheduler.step()
+        straight.append(optimizer.param_groups[0]["lr"])
+    optimizer2, scheduler2 = build_optimizer([torch.nn.Parameter(torch.zeros(2))], cfg, 1, 12)
+    scheduler2.load_state_dict(saved[0])
+    optimizer2.load_state_dict(saved[1])
+    resumed = []
+    for _ in range(7):
+        optimizer2.step()
+        scheduler2.step()
+        resumed.append(optimizer2.param_groups[0]["lr"])
+    assert resumed == straight
+
+
+def test_tile_lays_frames_out_row_major_and_fills_the_last_row():
+    frames = [np.full((2, 3, 3), i, np.uint8) for i in range(5)]
+    sheet = tile(frames, columns=2)
+    assert sheet.shape == (6, 6, 3)
+    assert [int(sheet[r * 2, c * 3, 0]) for r in range(3) for c in range(2)] == [0, 1, 2, 3, 4, 255]
+    padded = tile(frames[:2], columns=2, padding=1, fill=7)
+    assert padded.shape == (2, 7, 3) and (padded[:, 3] == 7).all() and (padded[:, :3] == 0).all()
+
+
+def test_policies_load_only_their_own_stage(tmp_path):
+    from sam2act_ms.models.policy import SAM2ActPolicy
+    from sam2act_ms.models.sam2act_plus import SAM2ActPlus
+
+    path = tmp_path / "fake.pt"
+    torch.save({"stage": "stage2", "step": 1, "model": {}, "model_config": {}}, path)
+    assert load_checkpoint(path)["stage"] == "stage2"
+    with pytest.raises(InputError, match="stage2 checkpoint; SAM2ActPolicy loads stage1"):
+        SAM2ActPolicy.from_checkpoint(path)
+    torch.save({"stage": "stage1", "step": 1, "model": {}, "model_config": {}}, path)
+    with pytest.raises(InputError, match="stage1 checkpoint; SAM2ActPlus loads stage2"):
+        SAM2ActPlus.from_checkpoint(path)
+    torch.save({"stage": "stage3", "step": 1, "model": {}, "model_config": {}}, path)
+    with pytest.raises(InputError, match="unknown stage 'stage3'"):
+        load_checkpoint(path)
