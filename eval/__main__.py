@@ -22,7 +22,6 @@ from tqdm import tqdm
 from sam2act_ms.data.seeds import TEST_SEED_START
 from sam2act_ms.utils.cli import (InputError, check_input_file, check_output_dir, input_errors, make_parser,
                                   non_negative_int, positive_int)
-from sam2act_ms.utils.image import encode_png, tile
 from sam2act_ms.utils.io import write_bytes_atomic, write_json_atomic
 
 # torch, cv2, ManiSkill and the models are imported where they are used, after the command line is parsed, so
@@ -66,6 +65,8 @@ def strip_picture(frames: list[np.ndarray], label: str, per_row: int = 13) -> np
         image = np.ascontiguousarray(frame[..., :3]).copy()
         cv2.putText(image, str(i), (3, 12), cv2.FONT_HERSHEY_SIMPLEX, 0.35, (255, 255, 255), 1, cv2.LINE_AA)
         panels.append(image)
+    from sam2act_ms.utils.image import tile
+
     strip = tile(panels, columns=min(per_row, len(panels)), fill=0)
     header = np.zeros((16, strip.shape[1], 3), np.uint8)
     cv2.putText(header, label, (3, 12), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1, cv2.LINE_AA)
@@ -73,6 +74,8 @@ def strip_picture(frames: list[np.ndarray], label: str, per_row: int = 13) -> np
 
 
 def write_png(path: Path, rgb: np.ndarray) -> None:
+    from sam2act_ms.utils.image import encode_png
+
     write_bytes_atomic(path, encode_png(rgb))
 
 
@@ -108,6 +111,7 @@ def evaluate(checkpoint: str, tasks: list[str] | None, episodes: int, seed_start
     """Run (or resume) the evaluation -> the results dict (also ``<out>/<setting>/results.json``)."""
     import torch
 
+    from eval import baselines
     from eval.rollout import EpisodeResult, Rollout
     from sam2act_ms.models.checkpoint import load_policy
     from tasks.perturbations.factors import SETTINGS
@@ -120,14 +124,17 @@ def evaluate(checkpoint: str, tasks: list[str] | None, episodes: int, seed_start
             raise ValueError(f"unknown perturbation(s) {unknown}; valid: {list(SETTINGS)}")
     torch_device = torch.device("cuda" if device == "auto" and torch.cuda.is_available() else
                                 ("cpu" if device == "auto" else device))
-    policy, info = load_policy(checkpoint, torch_device)
+    if checkpoint == baselines.NAME:
+        policy, info = baselines.RandomPosePolicy(), {"stage": "baseline", "step": 0, "data": {}}
+    else:
+        policy, info = load_policy(checkpoint, torch_device)
     data = info["data"]
     tasks = tasks or data.get("tasks")
     if not tasks:
         raise InputError(f"{checkpoint} does not record its tasks; pass --tasks")
     setting = setting_name(perturbation)
     out_dir = Path(out) / setting
-    checkpoint_id = {"path": str(Path(checkpoint).resolve()), "stage": info["stage"], "step": info["step"],
+    checkpoint_id = {"path": checkpoint if checkpoint == baselines.NAME else str(Path(checkpoint).resolve()), "stage": info["stage"], "step": info["step"],
                      "saved_at": info.get("saved_at")}
     summaries: dict[str, dict] = {}
     all_rows: dict[str, list[dict]] = {}
@@ -148,6 +155,8 @@ def evaluate(checkpoint: str, tasks: list[str] | None, episodes: int, seed_start
             if rollout is None:
                 rollout = Rollout(task, int(data.get("image_size", 128)), perturbation)
             frames: list[np.ndarray] | None = [] if in_gallery else None
+            if isinstance(policy, baselines.RandomPosePolicy):
+                policy.episode_seed = seed
             result = rollout.run(policy, seed, max_keyframes, frames)
             write_json_atomic(path, {"checkpoint": checkpoint_id, "result": asdict(result)})
             results.append(result)
@@ -171,7 +180,9 @@ def evaluate(checkpoint: str, tasks: list[str] | None, episodes: int, seed_start
 
 def build_parser():
     parser = make_parser("eval", __doc__)
-    parser.add_argument("--checkpoint", required=True, help="a trainer checkpoint (stage 1 or stage 2)")
+    parser.add_argument("--checkpoint", required=True,
+                        help="a trainer checkpoint (stage 1 or stage 2), or `random` for the random-pose baseline "
+                             "(eval/baselines.py; give --tasks)")
     parser.add_argument("--tasks", nargs="*", default=None, metavar="TASK",
                         help="tasks to evaluate (default: the tasks the checkpoint was trained on)")
     parser.add_argument("--episodes", type=positive_int, default=25, help="test episodes per task")
@@ -206,7 +217,11 @@ def check_arguments(args) -> None:
                 check_task(task)
             except InputError as e:
                 raise InputError(f"--tasks: {e}") from e
-    check_input_file(args.checkpoint, "--checkpoint")
+    if args.checkpoint == "random":
+        if not args.tasks:
+            raise InputError("--checkpoint random (the random-pose baseline) needs --tasks")
+    else:
+        check_input_file(args.checkpoint, "--checkpoint")
     check_output_dir(args.out, "--out")
     if args.device == "cuda":
         import torch

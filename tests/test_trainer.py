@@ -130,6 +130,7 @@ def test_run_resumed_after_a_crash_equals_an_uninterrupted_one(straight_run, mem
     monkeypatch.setattr(stage1, "model_batch", real_batch)
     summary = stage1.train(stage1_config(memorybench_demos, resumed, 4))  # picks up last.pt at step 2
     assert summary["resumed_from"] == 2
+    assert summary["seconds"] > summary["seconds_this_run"] > 0  # the wall time of steps 1-2 is carried over
     assert_same_weights(weights(resumed), weights(straight))
     assert metrics(resumed) == metrics(straight)  # the line of step 3, after the checkpoint, was dropped and redone
     assert tensorboard_scalars(resumed, "train/loss") == tensorboard_scalars(straight, "train/loss")

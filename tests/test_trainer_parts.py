@@ -81,3 +81,30 @@ def test_policies_load_only_their_own_stage(tmp_path):
     torch.save({"stage": "stage3", "step": 1, "model": {}, "model_config": {}}, path)
     with pytest.raises(InputError, match="unknown stage 'stage3'"):
         load_checkpoint(path)
+
+
+def test_model_overrides_on_the_trainer_command_line_reach_the_network():
+    from sam2act_ms.models.config import load_model_config
+    from trainer.config import load_train_config
+    from trainer.stage1 import Stage1Config
+
+    cfg = load_train_config(Stage1Config, "configs/train/stage1_cpu.yaml",
+                            ["model.mvt.depth_joint=1", "run.steps=7", "model.heads.rotation_bins=36"])
+    assert cfg.run.steps == 7 and cfg.model_overrides == ["mvt.depth_joint=1", "heads.rotation_bins=36"]
+    model = load_model_config(cfg.model, cfg.model_overrides)
+    assert model.mvt.depth_joint == 1 and model.heads.rotation_bins == 36
+    with pytest.raises(InputError, match="depth_jiont"):
+        load_model_config(cfg.model, ["mvt.depth_jiont=1"])
+
+
+def test_a_config_extends_its_base_and_a_cycle_is_named(tmp_path):
+    from sam2act_ms.models.sam2act_plus import load_plus_config
+    from sam2act_ms.utils.config import load_yaml
+
+    plus = load_plus_config("configs/model/sam2act_plus_cpu.yaml", ["memory.num_maskmem=5"])
+    base = load_yaml("configs/model/sam2act_cpu.yaml")
+    assert plus.mvt.depth_joint == base["mvt"]["depth_joint"] == 2 and plus.memory.num_maskmem == 5
+    (tmp_path / "a.yaml").write_text("base: b.yaml\nx: 1\n")
+    (tmp_path / "b.yaml").write_text("base: a.yaml\ny: 2\n")
+    with pytest.raises(InputError, match="config base cycle"):
+        load_yaml(tmp_path / "a.yaml")

@@ -56,10 +56,11 @@ def restore_rng(state: dict, generators: dict[str, torch.Generator]) -> None:
 
 def save_checkpoint(stage: str, step: int, config: Any, model_config: Any, model: nn.Module,
                     optimizer: torch.optim.Optimizer, scheduler: LRScheduler,
-                    generators: dict[str, torch.Generator], replay, ctx: Dist) -> None:
+                    generators: dict[str, torch.Generator], replay, ctx: Dist, train_seconds: float) -> None:
     """Called on every rank (it gathers every rank's RNG); rank 0 atomically writes ``last.pt`` and, every
-    ``run.checkpoint_every`` steps, a ``step_<n>.pt`` copy: everything a resume needs, and what the evaluator must
-    reproduce (cameras, image size, tasks, instructions)."""
+    ``run.checkpoint_every`` steps, a ``step_<n>.pt`` copy: everything a resume needs, what the evaluator must
+    reproduce (cameras, image size, tasks, instructions), and ``train_seconds``, the wall time of the steps so far
+    over every run that led here (a resumed run's summary reports the whole)."""
     rng = all_ranks(capture_rng(generators), ctx)
     if not ctx.is_main:
         return
@@ -68,7 +69,7 @@ def save_checkpoint(stage: str, step: int, config: Any, model_config: Any, model
         "stage": stage, "step": step, "config": to_dict(config), "model_config": to_dict(model_config),
         "data": replay_info(replay),
         "model": model.state_dict(), "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
-        "rng": rng, "saved_at": time.time(),
+        "rng": rng, "saved_at": time.time(), "train_seconds": train_seconds,
     }
     last = checkpoint_path(run_dir)
     with atomic_path(last) as tmp:
@@ -79,13 +80,13 @@ def save_checkpoint(stage: str, step: int, config: Any, model_config: Any, model
 
 
 def resume(stage: str, config: Any, model: nn.Module, optimizer: torch.optim.Optimizer, scheduler: LRScheduler,
-           generators: dict[str, torch.Generator], replay, ctx: Dist) -> int:
+           generators: dict[str, torch.Generator], replay, ctx: Dist) -> tuple[int, float]:
     """Load ``<run.dir>/checkpoints/last.pt`` when there is one (checked against this run's config and demos) ->
-    the step to start from (0 without one)."""
+    the step to start from and the wall seconds the steps before it took ((0, 0.0) without one)."""
     run = config.run
     path = checkpoint_path(run.dir)
     if not path.exists():
-        return 0
+        return 0, 0.0
     state = load_checkpoint(path)
     if state["stage"] != stage:
         raise InputError(f"{path} is a {state['stage']} checkpoint; run.dir={run.dir!r} cannot resume {stage}")
@@ -111,4 +112,4 @@ def resume(stage: str, config: Any, model: nn.Module, optimizer: torch.optim.Opt
             generators[name].set_state(g.get_state())
         torch.manual_seed(run.seed + ctx.rank + 104_729 * state["step"])
     log.info("resuming %s at step %d", run.dir, state["step"])
-    return state["step"]
+    return state["step"], float(state.get("train_seconds", 0.0))

@@ -74,8 +74,15 @@ def check_positive(**values: int) -> None:
 
 
 def load_train_config(cls: type, path: str, overrides: list[str]) -> Any:
-    """A trainer YAML (``configs/train/*.yaml``) with ``key.sub=value`` overrides -> ``cls``."""
-    return from_dict(cls, apply_overrides(load_yaml(path), overrides), Path(path).stem)
+    """A trainer YAML (``configs/train/*.yaml``) with ``key.sub=value`` overrides -> ``cls``.
+
+    ``model`` names the network's YAML; an override ``model.<key>=value`` (e.g. ``model.mvt.depth_joint=1``) is a
+    setting of that network and joins ``model_overrides``, which the stage applies when it loads the model YAML."""
+    model = [item.removeprefix("model.") for item in overrides if item.startswith("model.")]
+    data = apply_overrides(load_yaml(path), [item for item in overrides if not item.startswith("model.")])
+    if model:
+        data["model_overrides"] = [*(data.get("model_overrides") or []), *model]
+    return from_dict(cls, data, Path(path).stem)
 
 
 def config_yaml(config: Any) -> str:

@@ -22,8 +22,9 @@ class RunLog:
     over the ranks); rank 0 writes them. Tensorboard purges the events after ``start`` (``purge_step``) and
     ``metrics.jsonl`` drops its later lines, so a resumed run holds each step once."""
 
-    def __init__(self, stage: str, config: Any, start: int, ctx: Dist):
+    def __init__(self, stage: str, config: Any, start: int, seconds_before: float, ctx: Dist):
         self.stage, self.config, self.run, self.start, self.ctx = stage, config, config.run, start, ctx
+        self.seconds_before = seconds_before  # wall time of the steps before ``start`` (earlier runs)
         self.run_dir = Path(self.run.dir)
         self.writer = None
         self.window: list[dict[str, float]] = []
@@ -70,12 +71,18 @@ class RunLog:
         png = encode_png((image.numpy() * 255).round().astype("uint8"))
         write_bytes_atomic(self.run_dir / "images" / f"{tag.replace('/', '_')}_{step:07d}.png", png)
 
+    def train_seconds(self) -> float:
+        """Wall seconds of training so far, earlier runs of this run.dir included (what checkpoints record)."""
+        return self.seconds_before + time.perf_counter() - self.t0
+
     def finish(self, done: int, interrupted: bool, extra: dict) -> dict:
-        """Closes the writers -> the run summary (rank 0 also writes it to ``summary.json``)."""
+        """Closes the writers -> the run summary (rank 0 also writes it to ``summary.json``): ``seconds`` over
+        every run that led to step ``done``, ``steps_per_second`` of this one."""
         self.bar.close()
         seconds = time.perf_counter() - self.t0
         summary = {"stage": self.stage, "steps": done, "target_steps": self.run.steps, "resumed_from": self.start,
-                   "interrupted": interrupted, "world_size": self.ctx.world_size, "seconds": round(seconds, 2),
+                   "interrupted": interrupted, "world_size": self.ctx.world_size,
+                   "seconds": round(self.seconds_before + seconds, 2), "seconds_this_run": round(seconds, 2),
                    "steps_per_second": (round((done - self.start) / seconds, 3)
                                         if seconds > 0 and done > self.start else None),
                    "final": self.last, **({} if self.last_eval is None else {"eval": self.last_eval}),

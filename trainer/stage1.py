@@ -82,14 +82,14 @@ def train(cfg: Stage1Config) -> dict:
         optimizer, scheduler = build_optimizer(params, cfg.optim, cfg.batch_size, run.steps)
         generators = rank_generators(run.seed, ctx.rank)  # which samples this rank draws, how it augments them
         torch.manual_seed(run.seed + ctx.rank)  # this rank's dropout and fine-view noise
-        start = resume("stage1", cfg, policy, optimizer, scheduler, generators, replay, ctx)
+        start, seconds_before = resume("stage1", cfg, policy, optimizer, scheduler, generators, replay, ctx)
         if (done := completed_summary(run.dir, start, run.steps)) is not None:
             return done
         evaluate = offline_evaluator(policy, cameras, cfg, ctx)
         buffer = replay.transition_buffer(per_rank_batch(cfg.batch_size, ctx.world_size), generators["sampler"],
                                           cfg.data.chain_fraction, cfg.data.task_uniform)
         model = wrap_ddp(PolicyLoss(policy), ctx)
-        record = RunLog("stage1", cfg, start, ctx)
+        record = RunLog("stage1", cfg, start, seconds_before, ctx)
         step, stopped = start, False
         with GracefulStop() as stop:
             for step in range(start + 1, run.steps + 1):  # step: the number of optimizer steps done after it
@@ -106,7 +106,7 @@ def train(cfg: Stage1Config) -> dict:
                 stopped = stop.agreed(ctx)
                 if due(step, run.checkpoint_every, run.steps) or stopped:
                     save_checkpoint("stage1", step, cfg, model_cfg, policy, optimizer, scheduler, generators,
-                                    replay, ctx)
+                                    replay, ctx, record.train_seconds())
                 if stopped:
                     logger.warning("stopped at step %d; run the same command again to resume", step)
                     break

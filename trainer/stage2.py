@@ -115,13 +115,13 @@ def train(cfg: Stage2Config) -> dict:
         optimizer, scheduler = build_optimizer(params, cfg.optim, cfg.windows * window, run.steps)
         generators = rank_generators(run.seed, ctx.rank)  # which windows this rank draws, how it augments them
         torch.manual_seed(run.seed + ctx.rank)
-        start = resume("stage2", cfg, plus, optimizer, scheduler, generators, replay, ctx)
+        start, seconds_before = resume("stage2", cfg, plus, optimizer, scheduler, generators, replay, ctx)
         if (done := completed_summary(run.dir, start, run.steps)) is not None:
             return done
         evaluate = offline_evaluator(plus, cameras, cfg, ctx)
         buffer = replay.window_buffer(window, local_windows, generators["sampler"])
         model = wrap_ddp(plus, ctx)  # SAM2ActPlus.forward is forward_window
-        record = RunLog("stage2", cfg, start, ctx)
+        record = RunLog("stage2", cfg, start, seconds_before, ctx)
         step, stopped = start, False
         with GracefulStop() as stop:
             for step in range(start + 1, run.steps + 1):  # step: the number of optimizer steps done after it
@@ -138,7 +138,7 @@ def train(cfg: Stage2Config) -> dict:
                 stopped = stop.agreed(ctx)
                 if due(step, run.checkpoint_every, run.steps) or stopped:
                     save_checkpoint("stage2", step, cfg, plus_cfg, plus, optimizer, scheduler, generators, replay,
-                                    ctx)
+                                    ctx, record.train_seconds())
                 if stopped:
                     log.warning("stopped at step %d; run the same command again to resume", step)
                     break

@@ -18,7 +18,6 @@ Window batch: every tensor of the policy's training batch with a window axis aft
 """
 from __future__ import annotations
 
-import copy
 import functools
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -52,13 +51,9 @@ class SAM2ActPlusConfig(SAM2ActConfig):
 
 
 def load_plus_config(path: str | Path, overrides: list[str] | None = None) -> SAM2ActPlusConfig:
-    """Read a SAM2Act+ YAML with ``a.b=value`` overrides, validated.
-
-    A top-level ``base: other.yaml`` (relative to this file) is read first and this file's keys are merged over it,
-    so the SAM2Act+ configs extend the SAM2Act ones instead of copying them.
-    """
-    data = _load_with_base(Path(path))
-    return plus_config_from_dict(apply_overrides(data, overrides or []))
+    """Read a SAM2Act+ YAML with ``a.b=value`` overrides, validated. The SAM2Act+ YAMLs start with
+    ``base: sam2act*.yaml``, so they extend the SAM2Act ones instead of copying them."""
+    return plus_config_from_dict(apply_overrides(load_yaml(path), overrides or []))
 
 
 def plus_config_from_dict(data: dict[str, Any]) -> SAM2ActPlusConfig:
@@ -66,27 +61,6 @@ def plus_config_from_dict(data: dict[str, Any]) -> SAM2ActPlusConfig:
     cfg = from_dict(SAM2ActPlusConfig, data)
     cfg.validate()
     return cfg
-
-
-def _load_with_base(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
-    path = path.resolve()
-    if path in seen:
-        raise InputError(f"config base cycle: {' -> '.join(map(str, seen + (path,)))}")
-    data = load_yaml(path)
-    base = data.pop("base", None)
-    if base is None:
-        return data
-    return _deep_merge(_load_with_base(path.parent / base, seen + (path,)), data)
-
-
-def _deep_merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
-    merged = copy.deepcopy(base)
-    for key, value in top.items():
-        if isinstance(value, dict) and isinstance(merged.get(key), dict):
-            merged[key] = _deep_merge(merged[key], value)
-        else:
-            merged[key] = value
-    return merged
 
 
 class SAM2ActPlus(KeyframeActor, nn.Module):

@@ -1,4 +1,5 @@
-"""Typed configs: nested dataclasses filled from YAML with strict key checking.
+"""Typed configs: nested dataclasses filled from YAML (``base:`` inheritance and dotted overrides through OmegaConf)
+with strict key checking.
 
 Every pipeline has a dataclass config; YAML files in ``configs/`` fill it. Unknown keys are errors that
 name the key and list the allowed ones, so a typo never silently falls back to a default, and every value is
@@ -103,10 +104,18 @@ def to_dict(cfg: Any) -> dict[str, Any]:
     return dataclasses.asdict(cfg)
 
 
-def load_yaml(path: str | Path) -> dict[str, Any]:
+def load_yaml(path: str | Path, _seen: tuple[Path, ...] = ()) -> dict[str, Any]:
+    """A YAML mapping as a plain dict. A top-level ``base: other.yaml`` (relative to this file) is read first and
+    this file's keys are merged over it (OmegaConf's merge: mappings key by key, everything else replaced), so a
+    config extends another instead of copying it."""
+    from omegaconf import OmegaConf
+
     path = Path(path)
     if not path.is_file():
         raise MissingInputError(f"config file not found: {path}")
+    resolved = path.resolve()
+    if resolved in _seen:
+        raise InputError(f"config base cycle: {' -> '.join(map(str, _seen + (resolved,)))}")
     try:
         with path.open() as f:
             data = yaml.safe_load(f) or {}
@@ -114,26 +123,31 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
         raise InputError(f"config {path} is not valid YAML ({' '.join(str(e).split())})") from e
     if not isinstance(data, dict):
         raise InputError(f"config {path} must hold a mapping at top level, got {type(data).__name__}")
-    return data
+    base = data.pop("base", None)
+    if base is None:
+        return data
+    if not isinstance(base, str):
+        raise InputError(f"config {path}: base={base!r} must be the path of another YAML file")
+    merged = OmegaConf.merge(load_yaml(resolved.parent / base, _seen + (resolved,)), data)
+    return OmegaConf.to_container(merged)
 
 
 def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
-    """Apply ``a.b.c=value`` overrides (values parsed as YAML) to a nested dict, in place."""
+    """``data`` with ``a.b.c=value`` overrides (values parsed as YAML, OmegaConf's dot-list) merged over it."""
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
     for item in overrides:
-        key, eq, raw = item.partition("=")
-        parts = key.split(".")
-        if not eq or not all(parts):
+        key, eq, _ = item.partition("=")
+        if not eq or not all(key.split(".")):
             raise InputError(f"override {item!r} must look like key.sub=value")
-        node = data
-        for p in parts[:-1]:
-            node = node.setdefault(p, {})
-            if not isinstance(node, dict):
-                raise InputError(f"override {item!r}: {p!r} is not a mapping")
-        try:
-            node[parts[-1]] = yaml.safe_load(raw)
-        except yaml.YAMLError as e:
-            raise InputError(f"override {item!r}: the value is not valid YAML ({' '.join(str(e).split())})") from e
-    return data
+    if not overrides:
+        return data
+    try:
+        merged = OmegaConf.merge(OmegaConf.create(data), OmegaConf.from_dotlist(list(overrides)))
+    except (OmegaConfBaseException, yaml.YAMLError) as e:
+        raise InputError(f"overrides {list(overrides)}: {' '.join(str(e).split())}") from e
+    return OmegaConf.to_container(merged)
 
 
 def load_config(cls: type[T], path: str | Path, overrides: list[str] | None = None) -> T:
