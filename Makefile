@@ -7,7 +7,6 @@ DEMO_STAGE1_STEPS ?= 1000
 DEMO_STAGE2_STEPS ?= 300
 DEMO_WORKERS ?= 2
 EVAL_EPISODES ?= 6
-TASKS := ReopenDrawer-v1 PutBlockBack-v1 RearrangeBlock-v1
 
 .PHONY: setup test test-slow demo reproduce gallery bench clean
 
@@ -32,9 +31,12 @@ demo: setup
 	$(PY) -m eval.memorybench --runs runs/demo --out runs/demo/memorybench
 
 # The published numbers (results/memorybench_cpu.{json,md}): every MemoryBench task at CPU scale, one after the
-# other (about an hour of training each on 2 cores). Resumable: each step skips what is done.
+# other, with the sizes they were measured with (README). Resumable: each step skips what is done.
 reproduce: setup
-	@for t in $(TASKS); do bash scripts/reproduce_task.sh $$t || exit 1; done
+	REPRO_STAGE1_STEPS=3000 REPRO_STAGE2_STEPS=1000 bash scripts/reproduce_task.sh ReopenDrawer-v1
+	REPRO_TRAIN_EPISODES=100 REPRO_STAGE1_EPISODES=20 REPRO_STAGE1_STEPS=2000 REPRO_STAGE2_STEPS=800 \
+		bash scripts/reproduce_task.sh PutBlockBack-v1
+	REPRO_STAGE1_STEPS=2000 REPRO_STAGE2_STEPS=1400 bash scripts/reproduce_task.sh RearrangeBlock-v1
 	$(PY) -m eval.memorybench --runs runs/memorybench --out results/memorybench_cpu
 
 gallery: setup

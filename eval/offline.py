@@ -397,10 +397,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--device cuda: no CUDA device is available; use auto or cpu")
     device = torch.device("cuda" if args.device != "cpu" and torch.cuda.is_available() else "cpu")
 
-    from eval.rollout import load_trained_policy  # the simulator stack only for the CLI, not for the trainer
+    from sam2act_ms.models.checkpoint import load_policy
 
     try:
-        policy, info = load_trained_policy(str(checkpoint), device)
+        policy, info = load_policy(checkpoint, device)
     except (FileNotFoundError, ValueError) as e:
         parser.error(f"--checkpoint {args.checkpoint}: {e}")
     tasks = args.tasks or [t for t in info["data"].get("tasks", []) if t in available] or available

@@ -10,7 +10,8 @@ TASK=${1:?usage: reproduce_task.sh <task id>}
 PY=${PY:-.venv/bin/python}
 OUT=${REPRO_OUT:-runs/memorybench}/$TASK
 DATA=${REPRO_DATA:-data/memorybench}
-TRAIN_EPISODES=${REPRO_TRAIN_EPISODES:-20}       # training demos, seeds 0..N-1
+TRAIN_EPISODES=${REPRO_TRAIN_EPISODES:-20}       # training demos, seeds 0..N-1 (stage 2 trains on all of them)
+STAGE1_EPISODES=${REPRO_STAGE1_EPISODES:-$TRAIN_EPISODES}  # stage 1 trains on the first N of them
 VAL_EPISODES=${REPRO_VAL_EPISODES:-9}            # in-training open-loop metrics, seeds from 900000
 TEST_EPISODES=${REPRO_TEST_EPISODES:-30}         # measured only: seeds from 1000000, variations cycled
 STAGE1_STEPS=${REPRO_STAGE1_STEPS:-3000}
@@ -24,12 +25,15 @@ $PY -m tasks.generate --task "$TASK" --episodes "$VAL_EPISODES" --seed-start 900
 $PY -m tasks.generate --task "$TASK" --episodes "$TEST_EPISODES" --seed-start 1000000 --obs-every 100000 \
     --out "$DATA/test" --workers "$WORKERS"
 
-COMMON=(data.tasks="[$TASK]" data.demos="$DATA/train" data.replay="$DATA/replay/$TASK"
-        data.eval_demos="$DATA/val" run.eval_every="$EVAL_EVERY")
-$PY -m trainer.stage1 --config configs/train/stage1_cpu.yaml "${COMMON[@]}" run.dir="$OUT/stage1" \
-    run.steps="$STAGE1_STEPS"
-$PY -m trainer.stage2 --config configs/train/stage2_cpu.yaml "${COMMON[@]}" run.dir="$OUT/stage2" \
-    run.steps="$STAGE2_STEPS" init="$OUT/stage1/checkpoints/last.pt"
+COMMON=(data.tasks="[$TASK]" data.demos="$DATA/train" data.eval_demos="$DATA/val" run.eval_every="$EVAL_EVERY")
+STAGE1_DATA=(data.replay="$DATA/replay/$TASK")
+if [ "$STAGE1_EPISODES" -lt "$TRAIN_EPISODES" ]; then
+    STAGE1_DATA=(data.replay="$DATA/replay/$TASK-first$STAGE1_EPISODES" data.episodes_per_task="$STAGE1_EPISODES")
+fi
+$PY -m trainer.stage1 --config configs/train/stage1_cpu.yaml "${COMMON[@]}" "${STAGE1_DATA[@]}" \
+    run.dir="$OUT/stage1" run.steps="$STAGE1_STEPS"
+$PY -m trainer.stage2 --config configs/train/stage2_cpu.yaml "${COMMON[@]}" data.replay="$DATA/replay/$TASK" \
+    run.dir="$OUT/stage2" run.steps="$STAGE2_STEPS" init="$OUT/stage1/checkpoints/last.pt"
 
 for policy in sam2act:stage1 sam2act_plus:stage2; do
     name=${policy%%:*}
