@@ -1,0 +1,15 @@
+"""The Colosseum (Pumacay et al., RSS 2024) task suite on ManiSkill3, registered with ManiSkill on import.
+
+``TASKS`` lists the suite's env ids in the order of the SAM2Act paper's table "Full Results of SAM2Act for
+Various Perturbations on The Colosseum".
+"""
+from tasks.colosseum.base import ColosseumEnv
+from tasks.colosseum.meat_on_grill import MeatOnGrillEnv
+from tasks.colosseum.open_drawer import OpenDrawerEnv
+
+TASKS: tuple[str, ...] = (
+    "MeatOnGrill-v1",
+    "OpenDrawer-v1",
+)
+
+__all__ = ["TASKS", "ColosseumEnv", "OpenDrawerEnv"]

@@ -1,0 +1,168 @@
+"""Shared pieces of The Colosseum tasks: the base env (variation-dependent instructions, RLBench success
+conditions evaluated on the current state) and small builders for primitive-made scenes.
+
+Every task file subclasses :class:`ColosseumEnv` and reads top to bottom: ``_load_task_objects`` builds its
+objects from primitives, ``_initialize_task`` places them for the episode (its randomizations draw from
+``self._batched_episode_rng``, so a seed fixes the scene) and ``evaluate`` returns RLBench's success condition.
+"""
+from __future__ import annotations
+
+from typing import ClassVar, Sequence
+
+import numpy as np
+import sapien
+import torch
+
+from mani_skill.utils.structs.actor import Actor
+from mani_skill.utils.structs.pose import Pose
+
+from tasks.base import TabletopTaskEnv
+
+# Named colours of The Colosseum's colour library (colosseum/variations/const.py) that RLBench's colour
+# variations use; tasks whose variation is a colour take theirs from here.
+COLORS: dict[str, tuple[float, float, float]] = {
+    "red": (1.0, 0.0, 0.0), "green": (0.0, 0.5, 0.0), "blue": (0.0, 0.0, 1.0), "yellow": (1.0, 1.0, 0.0),
+    "cyan": (0.0, 1.0, 1.0), "magenta": (1.0, 0.0, 1.0), "orange": (1.0, 0.5, 0.0), "purple": (0.5, 0.0, 0.5),
+    "white": (1.0, 1.0, 1.0), "black": (0.0, 0.0, 0.0), "navy": (0.0, 0.0, 0.5), "teal": (0.0, 0.5, 0.5),
+}
+
+
+class ColosseumEnv(TabletopTaskEnv):
+    """Base class of The Colosseum tasks.
+
+    Subclasses set ``VARIATION_NAMES`` (RLBench's variations of the task, e.g. the drawer or the target colour;
+    ``NUM_VARIATIONS`` is their number) and ``INSTRUCTION``, a template whose ``{}`` takes the variation's name,
+    and implement ``_load_task_objects``, ``_initialize_task`` and ``evaluate``.
+    """
+
+    VARIATION_NAMES: ClassVar[tuple[str, ...]] = ("",)
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        cls.NUM_VARIATIONS = len(cls.VARIATION_NAMES)
+
+    @property
+    def instruction(self) -> str:
+        """The instruction of the first env's episode (names its variation, as RLBench's do)."""
+        return self.instructions()[0]
+
+    def instructions(self) -> list[str]:
+        """One instruction per env, for the episode's variation."""
+        return [self.INSTRUCTION.format(self.VARIATION_NAMES[int(v)]) for v in self._variation.cpu()]
+
+    def uniform(self, env_idx: torch.Tensor, low: float, high: float) -> torch.Tensor:
+        """(len(env_idx),) float32 draws from each env's episode RNG, uniform in [low, high)."""
+        values = self._batched_episode_rng[env_idx].uniform(low, high)
+        return torch.as_tensor(np.asarray(values, dtype=np.float32).reshape(len(env_idx)), device=self.device)
+
+    def permutation(self, env_idx: torch.Tensor, n: int) -> torch.Tensor:
+        """(len(env_idx), n) long: a random permutation of 0..n-1 per env, from its episode RNG."""
+        rows = [rng.permutation(n) for rng in self._batched_episode_rng[env_idx]]
+        return torch.as_tensor(np.stack(rows), dtype=torch.long, device=self.device)
+
+    def _get_obs_extra(self, info: dict) -> dict[str, torch.Tensor]:
+        return dict(tcp_pose=self.agent.tcp_pose.raw_pose)
+
+
+# ---------------------------------------------------------------------- poses
+def yaw_quat(yaw: torch.Tensor) -> torch.Tensor:
+    """(B,) yaw angles about world z -> (B, 4) wxyz quaternions."""
+    q = torch.zeros(len(yaw), 4, device=yaw.device)
+    q[:, 0] = torch.cos(yaw / 2)
+    q[:, 3] = torch.sin(yaw / 2)
+    return q
+
+
+def rotate_z(xy: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
+    """(B, 2) vectors rotated by (B,) yaw angles about z."""
+    c, s = torch.cos(yaw), torch.sin(yaw)
+    return torch.stack([c * xy[:, 0] - s * xy[:, 1], s * xy[:, 0] + c * xy[:, 1]], dim=1)
+
+
+def place(obj, xyz: torch.Tensor, q: torch.Tensor | None = None) -> None:
+    """Put an actor (at rest) or an articulation's root at (B, 3) ``xyz`` with (B, 4) wxyz orientation ``q``
+    (default upright, yaw 0; see :func:`yaw_quat`)."""
+    b = xyz.shape[0]
+    if q is None:
+        q = yaw_quat(torch.zeros(b, device=xyz.device))
+    pose = Pose.create_from_pq(xyz, q)
+    if isinstance(obj, Actor):
+        obj.set_pose(pose)
+        obj.set_linear_velocity(torch.zeros(b, 3, device=xyz.device))
+        obj.set_angular_velocity(torch.zeros(b, 3, device=xyz.device))
+    else:
+        obj.set_root_pose(pose)
+        obj.set_qvel(torch.zeros(b, obj.max_dof, device=xyz.device))
+
+
+def in_box(p: torch.Tensor, center: torch.Tensor, half: Sequence[float] | torch.Tensor,
+           yaw: torch.Tensor | None = None) -> torch.Tensor:
+    """(B,) bool: points (B, 3) inside boxes of half extents ``half`` centred at (B, 3) ``center``, turned by
+    (B,) ``yaw`` about z."""
+    d = p - center
+    if yaw is not None:
+        d = torch.cat([rotate_z(d[:, :2], -yaw), d[:, 2:]], dim=1)
+    half = torch.as_tensor(half, dtype=p.dtype, device=p.device)
+    return (d.abs() <= half).all(dim=1)
+
+
+def at_rest(actor: Actor, speed: float = 0.05) -> torch.Tensor:
+    """(B,) bool: the actor moves slower than ``speed`` m/s."""
+    return torch.linalg.norm(actor.linear_velocity, dim=1) < speed
+
+
+# ---------------------------------------------------------------------- builders
+def material(rgb: Sequence[float], roughness: float = 0.6, metallic: float = 0.0) -> sapien.render.RenderMaterial:
+    return sapien.render.RenderMaterial(base_color=[*rgb[:3], 1.0], roughness=roughness, metallic=metallic)
+
+
+def add_box(builder, centre: Sequence[float], half: Sequence[float], mat: sapien.render.RenderMaterial,
+            scale: float = 1.0, collision: bool = True, q: Sequence[float] = (1.0, 0.0, 0.0, 0.0)) -> None:
+    """A box part (visual, and collision unless ``collision`` is False) on an actor or link builder, with its
+    centre and half extents scaled by ``scale`` about the builder's origin."""
+    pose = sapien.Pose([c * scale for c in centre], list(q))
+    half = [h * scale for h in half]
+    if collision:
+        builder.add_box_collision(pose, half_size=half)
+    builder.add_box_visual(pose, half_size=half, material=mat)
+
+
+UPRIGHT = sapien.Pose(q=[0.7071068, 0.0, 0.7071068, 0.0])
+"""SAPIEN cylinders and capsules run along their local x axis: this turns them upright."""
+
+
+def add_cylinder(builder, centre: Sequence[float], radius: float, half_length: float,
+                 mat: sapien.render.RenderMaterial, scale: float = 1.0, axis: sapien.Pose = UPRIGHT,
+                 collision: bool = True) -> None:
+    """A cylinder part along ``axis`` (default upright) at ``centre``, all scaled by ``scale``."""
+    pose = sapien.Pose([c * scale for c in centre]) * axis
+    if collision:
+        builder.add_cylinder_collision(pose, radius=radius * scale, half_length=half_length * scale)
+    builder.add_cylinder_visual(pose, radius=radius * scale, half_length=half_length * scale, material=mat)
+
+
+def ring_of_boxes(builder, centre: Sequence[float], radius: float, tube: float, segments: int,
+                  mat: sapien.render.RenderMaterial, scale: float = 1.0) -> None:
+    """A horizontal ring (a torus of ``segments`` boxes, ``tube`` half thickness) of mean ``radius``."""
+    half_len = radius * np.tan(np.pi / segments) + tube * 0.5
+    for k in range(segments):
+        a = 2 * np.pi * k / segments
+        q = [np.cos(a / 2), 0.0, 0.0, np.sin(a / 2)]
+        c = [centre[0] + radius * np.cos(a), centre[1] + radius * np.sin(a), centre[2]]
+        add_box(builder, c, [tube, half_len, tube], mat, scale, q=q)
+
+
+def build_static(scene, name: str, parts, initial_xyz: Sequence[float], kinematic: bool = False) -> Actor:
+    """A static (or kinematic) actor from ``parts(builder)`` (a function adding its shapes)."""
+    builder = scene.create_actor_builder()
+    parts(builder)
+    builder.initial_pose = sapien.Pose(list(initial_xyz))
+    return builder.build_kinematic(name=name) if kinematic else builder.build_static(name=name)
+
+
+def build_dynamic(scene, name: str, parts, initial_xyz: Sequence[float]) -> Actor:
+    """A dynamic actor from ``parts(builder)`` (density 1000 kg/m^3, SAPIEN's default)."""
+    builder = scene.create_actor_builder()
+    parts(builder)
+    builder.initial_pose = sapien.Pose(list(initial_xyz))
+    return builder.build(name=name)

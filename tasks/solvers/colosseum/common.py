@@ -1,0 +1,50 @@
+"""Planner moves the Colosseum demonstrators share: top-down pick and place, straight pushes, arcs."""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from tasks.planner import ScriptedArm
+
+HOVERS = (0.12, 0.09, 0.16)  # heights above a grasp or place point tried in turn for the straight descent
+
+
+def np0(t) -> np.ndarray:
+    """The first env's row of a batched tensor, as numpy."""
+    return t[0].cpu().numpy()
+
+
+def horizontal(v: Sequence[float]) -> np.ndarray:
+    """The unit vector of ``v`` projected on the table plane."""
+    v = np.array([v[0], v[1], 0.0], dtype=float)
+    return v / np.linalg.norm(v)
+
+
+def pick(arm: ScriptedArm, point: np.ndarray, closing: Sequence[float], hovers: Sequence[float] = HOVERS,
+         lift: float = 0.12) -> None:
+    """Open, descend top-down onto ``point`` (the TCP's grasp point) with the fingers closing along ``closing``,
+    grasp, and lift straight up by ``lift``."""
+    arm.open_gripper()
+    arm.hover_and_descend(lambda h: arm.top_down_pose(point + [0.0, 0.0, h], closing), hovers,
+                          arm.top_down_pose(point, closing))
+    arm.close_gripper()
+    arm.move(arm.top_down_pose(point + [0.0, 0.0, lift], closing), ignore_collision=True)
+
+
+def place_down(arm: ScriptedArm, point: np.ndarray, closing: Sequence[float], hovers: Sequence[float] = HOVERS,
+               retreat: float | None = 0.10) -> None:
+    """Carry the grasped object over ``point`` (where the TCP must be at release), descend, release, and lift
+    off by ``retreat`` (None: stay)."""
+    arm.hover_and_descend(lambda h: arm.top_down_pose(point + [0.0, 0.0, h], closing), hovers,
+                          arm.top_down_pose(point, closing), hover_ignore_collision=True)
+    arm.open_gripper()
+    if retreat is not None:
+        arm.move(arm.top_down_pose(point + [0.0, 0.0, retreat], closing))
+
+
+def hold(arm: ScriptedArm, steps: int) -> None:
+    """Keep the arm and gripper where they are for ``steps`` control steps (lets objects settle)."""
+    qpos = arm.solver.robot.get_qpos()[0, :7].cpu().numpy()
+    for _ in range(steps):
+        arm.env.step(np.hstack([qpos, arm.solver.gripper_state]))
