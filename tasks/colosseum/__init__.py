@@ -4,12 +4,16 @@
 Various Perturbations on The Colosseum".
 """
 from tasks.colosseum.base import ColosseumEnv
+from tasks.colosseum.close_box import CloseBoxEnv
+from tasks.colosseum.close_laptop_lid import CloseLaptopLidEnv
 from tasks.colosseum.meat_on_grill import MeatOnGrillEnv
 from tasks.colosseum.open_drawer import OpenDrawerEnv
 
 TASKS: tuple[str, ...] = (
+    "CloseBox-v1",
+    "CloseLaptopLid-v1",
     "MeatOnGrill-v1",
     "OpenDrawer-v1",
 )
 
-__all__ = ["TASKS", "ColosseumEnv", "OpenDrawerEnv"]
+__all__ = ["TASKS", "CloseBoxEnv", "CloseLaptopLidEnv", "ColosseumEnv", "OpenDrawerEnv"]

@@ -166,3 +166,33 @@ def build_dynamic(scene, name: str, parts, initial_xyz: Sequence[float]) -> Acto
     parts(builder)
     builder.initial_pose = sapien.Pose(list(initial_xyz))
     return builder.build(name=name)
+
+
+def build_hinged(scene, name: str, body_parts, lid_parts, hinge: Sequence[float], open_limit: float,
+                 scale: float = 1.0, damping: float = 0.3, friction: float = 0.02):
+    """A fixed body and a lid on a revolute hinge along the body's y axis through ``hinge`` (body frame).
+
+    ``body_parts(link)`` / ``lid_parts(link)`` add the shapes, the lid's in a frame at the hinge whose axes match
+    the body's when shut; the lid closed points along -x from the hinge. The joint angle is 0 shut and grows as
+    the lid lifts (limits [0, ``open_limit``] rad). Everything is scaled by ``scale`` about the body origin.
+    """
+    builder = scene.create_articulation_builder()
+    body = builder.create_link_builder()
+    body.set_name(f"{name}_body")
+    body_parts(body)
+    lid = builder.create_link_builder(body)
+    lid.set_name(f"{name}_lid")
+    lid_parts(lid)
+    lid.set_joint_name(f"{name}_hinge")
+    # A revolute joint turns about its frame's x axis: turn that axis to the body's +y, so that a positive
+    # angle lifts a lid lying along -x.
+    to_y = [0.7071068, 0.0, 0.0, 0.7071068]
+    lid.set_joint_properties(
+        type="revolute", limits=[[0.0, open_limit]],
+        pose_in_parent=sapien.Pose([h * scale for h in hinge], to_y),
+        pose_in_child=sapien.Pose(q=to_y), friction=0.0, damping=damping,
+    )
+    builder.initial_pose = sapien.Pose([0.0, 0.0, 0.0])
+    articulation = builder.build(name=name, fix_root_link=True)
+    articulation.joints_map[f"{name}_hinge"].set_friction(friction)
+    return articulation

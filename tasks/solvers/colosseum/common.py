@@ -5,7 +5,7 @@ from typing import Sequence
 
 import numpy as np
 
-from tasks.planner import ScriptedArm
+from tasks.planner import PlanningFailed, ScriptedArm
 
 HOVERS = (0.12, 0.09, 0.16)  # heights above a grasp or place point tried in turn for the straight descent
 
@@ -48,3 +48,27 @@ def hold(arm: ScriptedArm, steps: int) -> None:
     qpos = arm.solver.robot.get_qpos()[0, :7].cpu().numpy()
     for _ in range(steps):
         arm.env.step(np.hstack([qpos, arm.solver.gripper_state]))
+
+
+def plan_chain(arm: ScriptedArm, poses: Sequence) -> list[dict]:
+    """Screw plans through ``poses`` in turn, each from where the previous one ends (all on paper: nothing
+    moves); raises PlanningFailed if any of them cannot be planned."""
+    start = arm.solver.robot.get_qpos()[0].cpu().numpy()
+    plans = []
+    for pose in poses:
+        plan = arm.plan(pose, start)
+        if len(plan["position"]):
+            start = np.r_[plan["position"][-1], start[7:]]
+        plans.append(plan)
+    return plans
+
+
+def first_feasible_chain(arm: ScriptedArm, candidates: Sequence[Sequence]) -> list[dict]:
+    """The plans of the first chain of poses in ``candidates`` that plans all the way (see :func:`plan_chain`)."""
+    failure: PlanningFailed | None = None
+    for poses in candidates:
+        try:
+            return plan_chain(arm, poses)
+        except PlanningFailed as e:
+            failure = e
+    raise PlanningFailed(f"none of {len(candidates)} candidate motion chains plans: {failure}")
