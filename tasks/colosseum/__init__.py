@@ -4,16 +4,18 @@
 Various Perturbations on The Colosseum".
 """
 from tasks.colosseum.base import ColosseumEnv
+from tasks.colosseum.basketball_in_hoop import BasketballInHoopEnv
 from tasks.colosseum.close_box import CloseBoxEnv
 from tasks.colosseum.close_laptop_lid import CloseLaptopLidEnv
 from tasks.colosseum.meat_on_grill import MeatOnGrillEnv
 from tasks.colosseum.open_drawer import OpenDrawerEnv
 
 TASKS: tuple[str, ...] = (
+    "BasketballInHoop-v1",
     "CloseBox-v1",
     "CloseLaptopLid-v1",
     "MeatOnGrill-v1",
     "OpenDrawer-v1",
 )
 
-__all__ = ["TASKS", "CloseBoxEnv", "CloseLaptopLidEnv", "ColosseumEnv", "OpenDrawerEnv"]
+__all__ = ["TASKS", "BasketballInHoopEnv", "CloseBoxEnv", "CloseLaptopLidEnv", "ColosseumEnv", "OpenDrawerEnv"]
