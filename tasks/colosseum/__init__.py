@@ -9,6 +9,7 @@ from tasks.colosseum.close_box import CloseBoxEnv
 from tasks.colosseum.close_laptop_lid import CloseLaptopLidEnv
 from tasks.colosseum.meat_on_grill import MeatOnGrillEnv
 from tasks.colosseum.open_drawer import OpenDrawerEnv
+from tasks.colosseum.slide_block_to_color_target import SlideBlockToColorTargetEnv
 
 TASKS: tuple[str, ...] = (
     "BasketballInHoop-v1",
@@ -16,6 +17,7 @@ TASKS: tuple[str, ...] = (
     "CloseLaptopLid-v1",
     "MeatOnGrill-v1",
     "OpenDrawer-v1",
+    "SlideBlockToColorTarget-v1",
 )
 
-__all__ = ["TASKS", "BasketballInHoopEnv", "CloseBoxEnv", "CloseLaptopLidEnv", "ColosseumEnv", "OpenDrawerEnv"]
+__all__ = ["TASKS", "BasketballInHoopEnv", "CloseBoxEnv", "CloseLaptopLidEnv", "ColosseumEnv", "OpenDrawerEnv", "SlideBlockToColorTargetEnv"]
