@@ -7,6 +7,7 @@ from tasks.colosseum.base import ColosseumEnv
 from tasks.colosseum.basketball_in_hoop import BasketballInHoopEnv
 from tasks.colosseum.close_box import CloseBoxEnv
 from tasks.colosseum.close_laptop_lid import CloseLaptopLidEnv
+from tasks.colosseum.insert_onto_square_peg import InsertOntoSquarePegEnv
 from tasks.colosseum.meat_on_grill import MeatOnGrillEnv
 from tasks.colosseum.open_drawer import OpenDrawerEnv
 from tasks.colosseum.slide_block_to_color_target import SlideBlockToColorTargetEnv
@@ -18,6 +19,7 @@ TASKS: tuple[str, ...] = (
     "MeatOnGrill-v1",
     "OpenDrawer-v1",
     "SlideBlockToColorTarget-v1",
+    "InsertOntoSquarePeg-v1",
 )
 
-__all__ = ["TASKS", "BasketballInHoopEnv", "CloseBoxEnv", "CloseLaptopLidEnv", "ColosseumEnv", "OpenDrawerEnv", "SlideBlockToColorTargetEnv"]
+__all__ = ["TASKS", "BasketballInHoopEnv", "CloseBoxEnv", "CloseLaptopLidEnv", "ColosseumEnv", "InsertOntoSquarePegEnv", "OpenDrawerEnv", "SlideBlockToColorTargetEnv"]
