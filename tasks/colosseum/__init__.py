@@ -11,6 +11,7 @@ from tasks.colosseum.insert_onto_square_peg import InsertOntoSquarePegEnv
 from tasks.colosseum.meat_on_grill import MeatOnGrillEnv
 from tasks.colosseum.open_drawer import OpenDrawerEnv
 from tasks.colosseum.slide_block_to_color_target import SlideBlockToColorTargetEnv
+from tasks.colosseum.turn_oven_on import TurnOvenOnEnv
 
 TASKS: tuple[str, ...] = (
     "BasketballInHoop-v1",
@@ -20,6 +21,7 @@ TASKS: tuple[str, ...] = (
     "OpenDrawer-v1",
     "SlideBlockToColorTarget-v1",
     "InsertOntoSquarePeg-v1",
+    "TurnOvenOn-v1",
 )
 
-__all__ = ["TASKS", "BasketballInHoopEnv", "CloseBoxEnv", "CloseLaptopLidEnv", "ColosseumEnv", "InsertOntoSquarePegEnv", "OpenDrawerEnv", "SlideBlockToColorTargetEnv"]
+__all__ = ["TASKS", "BasketballInHoopEnv", "CloseBoxEnv", "CloseLaptopLidEnv", "ColosseumEnv", "InsertOntoSquarePegEnv", "OpenDrawerEnv", "SlideBlockToColorTargetEnv", "TurnOvenOnEnv"]
