@@ -11,6 +11,7 @@ from typing import ClassVar, Sequence
 
 import numpy as np
 import sapien
+import sapien.physx as physx
 import torch
 
 from mani_skill.utils.structs.actor import Actor
@@ -133,11 +134,13 @@ UPRIGHT = sapien.Pose(q=[0.7071068, 0.0, 0.7071068, 0.0])
 
 def add_cylinder(builder, centre: Sequence[float], radius: float, half_length: float,
                  mat: sapien.render.RenderMaterial, scale: float = 1.0, axis: sapien.Pose = UPRIGHT,
-                 collision: bool = True) -> None:
-    """A cylinder part along ``axis`` (default upright) at ``centre``, all scaled by ``scale``."""
+                 collision: bool = True, physical: physx.PhysxMaterial | None = None, density: float = 1000.0) -> None:
+    """A cylinder part along ``axis`` (default upright) at ``centre``, all scaled by ``scale``; ``physical`` and
+    ``density`` (kg/m^3) set its collision shape's friction and mass."""
     pose = sapien.Pose([c * scale for c in centre]) * axis
     if collision:
-        builder.add_cylinder_collision(pose, radius=radius * scale, half_length=half_length * scale)
+        builder.add_cylinder_collision(pose, radius=radius * scale, half_length=half_length * scale,
+                                       material=physical, density=density)
     builder.add_cylinder_visual(pose, radius=radius * scale, half_length=half_length * scale, material=mat)
 
 
