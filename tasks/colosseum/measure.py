@@ -1,0 +1,92 @@
+"""Demonstrator success, keyframes and time per demo for The Colosseum suite, on seeds no test uses.
+
+    python -m tasks.colosseum.measure --seeds 100 --seed-start 600000 [--tasks ...] [--workers 2]
+                                      [--json results/colosseum_demonstrators.json]
+
+Each task's demonstrator runs state-only through the same recorder as ``tasks.generate`` (variation
+``seed % variations``, as generate gives it), and the keyframes are counted with generate's rule. Prints a Markdown
+table: task, succeeded / episodes, success rate, keyframes_mean (over the solved demos), seconds per demo.
+"""
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import sys
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import tasks
+from sam2act_ms.data.episode_file import Keyframes
+from sam2act_ms.utils.io import write_json_atomic
+from tasks.base import balanced_variation
+from tasks.recording.recorder import DemoRecorder
+from tasks.solvers.registry import get_demonstrator
+
+_RECORDERS: dict[str, DemoRecorder] = {}
+
+
+def run_seeds(job: tuple[str, list[int]]) -> tuple[str, list[dict]]:
+    """One row per seed: seed, success, keyframes (solved demos only), seconds."""
+    env_id, seeds = job
+    if env_id not in _RECORDERS:
+        _RECORDERS[env_id] = DemoRecorder(gym.make(env_id, obs_mode="state_dict", render_backend="none",
+                                                   control_mode="pd_joint_pos"))
+    recorder = _RECORDERS[env_id]
+    solve = get_demonstrator(env_id)
+    rows = []
+    for seed in seeds:
+        start = time.perf_counter()
+        recorder.clear()
+        np.random.seed(seed % 2**32)
+        solved = bool(solve(recorder, seed, balanced_variation(seed, recorder.unwrapped.num_variations)))
+        row = {"seed": seed, "success": solved, "seconds": round(time.perf_counter() - start, 3)}
+        if solved:
+            row["keyframes"] = len(Keyframes.from_trajectory(recorder.trajectory()))
+        rows.append(row)
+    return env_id, rows
+
+
+def summarize(rows: list[dict]) -> dict:
+    solved = [r for r in rows if r["success"]]
+    return {
+        "episodes": len(rows), "succeeded": len(solved), "success_rate": round(len(solved) / len(rows), 4),
+        "keyframes_mean": round(float(np.mean([r["keyframes"] for r in solved])), 2) if solved else None,
+        "seconds_per_demo": round(float(np.mean([r["seconds"] for r in rows])), 3),
+        "failed_seeds": [r["seed"] for r in rows if not r["success"]],
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--tasks", nargs="+", default=list(tasks.COLOSSEUM_TASKS), choices=list(tasks.COLOSSEUM_TASKS))
+    parser.add_argument("--seeds", type=int, default=100)
+    parser.add_argument("--seed-start", type=int, default=600_000)
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--json", default=None)
+    args = parser.parse_args(argv)
+    if args.seeds < 1 or args.workers < 1:
+        parser.error("--seeds and --workers must be >= 1")
+    seeds = list(range(args.seed_start, args.seed_start + args.seeds))
+    chunk = max(1, -(-len(seeds) // 4))
+    jobs = [(t, seeds[i:i + chunk]) for t in args.tasks for i in range(0, len(seeds), chunk)]
+    start = time.time()
+    outcomes = map(run_seeds, jobs) if args.workers == 1 else \
+        multiprocessing.get_context("spawn").Pool(args.workers).imap_unordered(run_seeds, jobs)
+    rows: dict[str, list[dict]] = {}
+    for done, (env_id, part) in enumerate(outcomes, 1):
+        rows.setdefault(env_id, []).extend(part)
+        print(f"[{done}/{len(jobs)}] {env_id}: {sum(r['success'] for r in part)}/{len(part)} "
+              f"({time.time() - start:.0f} s)", file=sys.stderr, flush=True)
+    summary = {t: summarize(sorted(rows[t], key=lambda r: r["seed"])) for t in args.tasks}
+    print("| task | succeeded | success_rate | keyframes_mean | seconds per demo |\n|---|---|---|---|---|")
+    for t, s in summary.items():
+        print(f"| `{t}` | {s['succeeded']}/{s['episodes']} | {s['success_rate']:.2f} | {s['keyframes_mean']} | "
+              f"{s['seconds_per_demo']:.2f} |")
+    if args.json:
+        write_json_atomic(args.json, {"seeds": [seeds[0], seeds[-1]], "workers": args.workers, "tasks": summary})
+
+
+if __name__ == "__main__":
+    main()
