@@ -12,6 +12,7 @@ from tasks.colosseum.meat_on_grill import MeatOnGrillEnv
 from tasks.colosseum.open_drawer import OpenDrawerEnv
 from tasks.colosseum.place_wine_at_rack_location import PlaceWineAtRackLocationEnv
 from tasks.colosseum.slide_block_to_color_target import SlideBlockToColorTargetEnv
+from tasks.colosseum.stack_cups import StackCupsEnv
 from tasks.colosseum.turn_oven_on import TurnOvenOnEnv
 
 TASKS: tuple[str, ...] = (
@@ -23,7 +24,8 @@ TASKS: tuple[str, ...] = (
     "SlideBlockToColorTarget-v1",
     "PlaceWineAtRackLocation-v1",
     "InsertOntoSquarePeg-v1",
+    "StackCups-v1",
     "TurnOvenOn-v1",
 )
 
-__all__ = ["TASKS", "BasketballInHoopEnv", "CloseBoxEnv", "CloseLaptopLidEnv", "ColosseumEnv", "InsertOntoSquarePegEnv", "OpenDrawerEnv", "PlaceWineAtRackLocationEnv", "SlideBlockToColorTargetEnv", "TurnOvenOnEnv"]
+__all__ = ["TASKS", "BasketballInHoopEnv", "CloseBoxEnv", "CloseLaptopLidEnv", "ColosseumEnv", "InsertOntoSquarePegEnv", "OpenDrawerEnv", "PlaceWineAtRackLocationEnv", "SlideBlockToColorTargetEnv", "StackCupsEnv", "TurnOvenOnEnv"]
