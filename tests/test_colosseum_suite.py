@@ -33,6 +33,7 @@ NOT_IN_PAPER = {
     "OpenDrawer-v1": ("ro_color", "mo_texture", "ro_texture", "ro_size"),
     "SlideBlockToColorTarget-v1": ("ro_color", "ro_texture", "mo_size", "ro_size"),
     "PlaceWineAtRackLocation-v1": ("mo_texture",), "InsertOntoSquarePeg-v1": ("mo_texture",),
+    "StackCups-v1": ("ro_color", "ro_texture", "ro_size"),
     "TurnOvenOn-v1": ("ro_color", "mo_texture", "ro_texture", "ro_size"),
 }
 DEMO_SEED = 3  # among the seeds the demonstrators were tuned on (0..99); measurement uses 600000..600099
