@@ -32,7 +32,7 @@ NOT_IN_PAPER = {
     "MeatOnGrill-v1": ("mo_texture", "ro_texture", "ro_size"),
     "OpenDrawer-v1": ("ro_color", "mo_texture", "ro_texture", "ro_size"),
     "SlideBlockToColorTarget-v1": ("ro_color", "ro_texture", "mo_size", "ro_size"),
-    "PlaceWineAtRackLocation-v1": ("mo_texture",), "InsertOntoSquarePeg-v1": ("mo_texture",),
+    "ReachAndDrag-v1": (), "PlaceWineAtRackLocation-v1": ("mo_texture",), "InsertOntoSquarePeg-v1": ("mo_texture",),
     "StackCups-v1": ("ro_color", "ro_texture", "ro_size"),
     "TurnOvenOn-v1": ("ro_color", "mo_texture", "ro_texture", "ro_size"),
 }

@@ -11,6 +11,7 @@ from tasks.colosseum.insert_onto_square_peg import InsertOntoSquarePegEnv
 from tasks.colosseum.meat_on_grill import MeatOnGrillEnv
 from tasks.colosseum.open_drawer import OpenDrawerEnv
 from tasks.colosseum.place_wine_at_rack_location import PlaceWineAtRackLocationEnv
+from tasks.colosseum.reach_and_drag import ReachAndDragEnv
 from tasks.colosseum.slide_block_to_color_target import SlideBlockToColorTargetEnv
 from tasks.colosseum.stack_cups import StackCupsEnv
 from tasks.colosseum.turn_oven_on import TurnOvenOnEnv
@@ -22,10 +23,11 @@ TASKS: tuple[str, ...] = (
     "MeatOnGrill-v1",
     "OpenDrawer-v1",
     "SlideBlockToColorTarget-v1",
+    "ReachAndDrag-v1",
     "PlaceWineAtRackLocation-v1",
     "InsertOntoSquarePeg-v1",
     "StackCups-v1",
     "TurnOvenOn-v1",
 )
 
-__all__ = ["TASKS", "BasketballInHoopEnv", "CloseBoxEnv", "CloseLaptopLidEnv", "ColosseumEnv", "InsertOntoSquarePegEnv", "OpenDrawerEnv", "PlaceWineAtRackLocationEnv", "SlideBlockToColorTargetEnv", "StackCupsEnv", "TurnOvenOnEnv"]
+__all__ = ["TASKS", "BasketballInHoopEnv", "CloseBoxEnv", "CloseLaptopLidEnv", "ColosseumEnv", "InsertOntoSquarePegEnv", "OpenDrawerEnv", "PlaceWineAtRackLocationEnv", "ReachAndDragEnv", "SlideBlockToColorTargetEnv", "StackCupsEnv", "TurnOvenOnEnv"]

@@ -1,0 +1,78 @@
+"""ReachAndDrag-v1 (RLBench / The Colosseum ``reach_and_drag``): use the stick to drag the cube onto the target of
+the named colour.
+
+A 26 cm stick lies along y at the robot's left; a 4 cm cube stands beyond the three 10 cm square targets (red,
+green, blue) that lie in a row across the robot's front, 17 cm nearer the robot than the cube.
+Randomizations: the stick's position (x in [-0.10, -0.06], y in [0.20, 0.26]); the cube's (x in [0.08, 0.12],
+y in [-0.04, 0.04]); which colour lies left, centre or right.
+Variations: the target colour (red, green, blue).
+Success (RLBench: the cube is detected on the target): the cube's centre is over the named target (within its
+square) and the cube rests on the table.
+"""
+from __future__ import annotations
+
+import sapien
+import torch
+
+from mani_skill.utils.building import actors
+from mani_skill.utils.registration import register_env
+
+from tasks.colosseum.base import COLORS, ColosseumEnv, place
+
+STICK_HALF = (0.012, 0.13, 0.012)
+CUBE_HALF = 0.02
+TARGET_HALF, TARGET_BACK, TARGET_GAP = 0.05, 0.17, 0.12
+STICK_X, STICK_Y = (-0.10, -0.06), (0.20, 0.26)
+CUBE_X, CUBE_Y = (0.08, 0.12), (-0.04, 0.04)
+
+
+@register_env("ReachAndDrag-v1", max_episode_steps=400)
+class ReachAndDragEnv(ColosseumEnv):
+    VARIATION_NAMES = ("red", "green", "blue")
+    INSTRUCTION = "use the stick to drag the cube onto the {} target"
+
+    def _load_task_objects(self, options: dict) -> None:
+        s = self.object_scale("stick")
+        self.stick = actors.build_box(self.scene, half_sizes=[h * s for h in STICK_HALF], color=[0.45, 0.3, 0.15, 1.0],
+                                      name="stick", initial_pose=sapien.Pose([-0.08, 0.23, STICK_HALF[2] * s]))
+        c = self.object_scale("cube")
+        self.cube = actors.build_cube(self.scene, half_size=CUBE_HALF * c, color=[0.9, 0.9, 0.9, 1.0], name="cube",
+                                      initial_pose=sapien.Pose([0.1, 0.0, CUBE_HALF * c]))
+        self.targets = []
+        for k, name in enumerate(self.VARIATION_NAMES):
+            st = self.object_scale(f"target_{k}")
+            self.targets.append(actors.build_box(
+                self.scene, half_sizes=[TARGET_HALF * st, TARGET_HALF * st, 0.001], color=[*COLORS[name], 1.0],
+                name=f"target_{k}", body_type="kinematic", add_collision=False,
+                initial_pose=sapien.Pose([-0.07, (k - 1) * TARGET_GAP, 0.001])))
+
+    def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
+        b = len(env_idx)
+        stick = torch.zeros(b, 3, device=self.device)
+        stick[:, 0], stick[:, 1] = self.uniform(env_idx, *STICK_X), self.uniform(env_idx, *STICK_Y)
+        stick[:, 2] = STICK_HALF[2] * self.object_scale("stick")
+        place(self.stick, stick)
+        cube = torch.zeros(b, 3, device=self.device)
+        cube[:, 0], cube[:, 1] = self.uniform(env_idx, *CUBE_X), self.uniform(env_idx, *CUBE_Y)
+        cube[:, 2] = CUBE_HALF * self.object_scale("cube")
+        place(self.cube, cube)
+        slots = self.permutation(env_idx, len(self.targets))  # colour k lies in slot [k]
+        for k, target in enumerate(self.targets):
+            xyz = cube.clone()
+            xyz[:, 0] -= TARGET_BACK
+            xyz[:, 1] += (slots[:, k] - 1).float() * TARGET_GAP
+            xyz[:, 2] = 0.001
+            place(target, xyz)
+
+    def target_center(self) -> torch.Tensor:
+        """(num_envs, 3) world centre of the named target."""
+        return torch.stack([t.pose.p for t in self.targets], dim=1)[torch.arange(self.num_envs), self._variation]
+
+    def evaluate(self) -> dict[str, torch.Tensor]:
+        k = self._variation
+        half = TARGET_HALF * torch.tensor([self.object_scale(f"target_{i}") for i in range(len(self.targets))],
+                                          device=self.device)[k]
+        d = self.cube.pose.p - self.target_center()
+        on = (d[:, :2].abs() <= half[:, None]).all(dim=1)
+        resting = self.cube.pose.p[:, 2] < CUBE_HALF * self.object_scale("cube") + 0.01
+        return dict(success=on & resting, distance=torch.linalg.norm(d[:, :2], dim=1), variation=k.clone())
