@@ -29,7 +29,7 @@ PAPER_ORDER = (
 NOT_IN_PAPER = {
     "BasketballInHoop-v1": ("ro_texture",), "CloseBox-v1": ("ro_color", "mo_texture", "ro_texture", "ro_size"),
     "CloseLaptopLid-v1": ("ro_color", "mo_texture", "ro_texture", "ro_size"),
-    "MeatOnGrill-v1": ("mo_texture", "ro_texture", "ro_size"),
+    "Hockey-v1": ("mo_texture",), "MeatOnGrill-v1": ("mo_texture", "ro_texture", "ro_size"),
     "OpenDrawer-v1": ("ro_color", "mo_texture", "ro_texture", "ro_size"),
     "SlideBlockToColorTarget-v1": ("ro_color", "ro_texture", "mo_size", "ro_size"),
     "ReachAndDrag-v1": (), "PlaceWineAtRackLocation-v1": ("mo_texture",), "InsertOntoSquarePeg-v1": ("mo_texture",),

@@ -7,6 +7,7 @@ from tasks.colosseum.base import ColosseumEnv
 from tasks.colosseum.basketball_in_hoop import BasketballInHoopEnv
 from tasks.colosseum.close_box import CloseBoxEnv
 from tasks.colosseum.close_laptop_lid import CloseLaptopLidEnv
+from tasks.colosseum.hockey import HockeyEnv
 from tasks.colosseum.insert_onto_square_peg import InsertOntoSquarePegEnv
 from tasks.colosseum.meat_on_grill import MeatOnGrillEnv
 from tasks.colosseum.open_drawer import OpenDrawerEnv
@@ -20,6 +21,7 @@ TASKS: tuple[str, ...] = (
     "BasketballInHoop-v1",
     "CloseBox-v1",
     "CloseLaptopLid-v1",
+    "Hockey-v1",
     "MeatOnGrill-v1",
     "OpenDrawer-v1",
     "SlideBlockToColorTarget-v1",
@@ -30,4 +32,4 @@ TASKS: tuple[str, ...] = (
     "TurnOvenOn-v1",
 )
 
-__all__ = ["TASKS", "BasketballInHoopEnv", "CloseBoxEnv", "CloseLaptopLidEnv", "ColosseumEnv", "InsertOntoSquarePegEnv", "OpenDrawerEnv", "PlaceWineAtRackLocationEnv", "ReachAndDragEnv", "SlideBlockToColorTargetEnv", "StackCupsEnv", "TurnOvenOnEnv"]
+__all__ = ["TASKS", "BasketballInHoopEnv", "CloseBoxEnv", "CloseLaptopLidEnv", "ColosseumEnv", "HockeyEnv", "InsertOntoSquarePegEnv", "OpenDrawerEnv", "PlaceWineAtRackLocationEnv", "ReachAndDragEnv", "SlideBlockToColorTargetEnv", "StackCupsEnv", "TurnOvenOnEnv"]

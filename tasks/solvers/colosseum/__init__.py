@@ -1,5 +1,5 @@
 """Scripted motion-planning demonstrators of The Colosseum suite (:mod:`tasks.colosseum`), one per task."""
-from tasks.solvers.colosseum import basketball_in_hoop, hinged_lid, insert_peg, meat_on_grill, open_drawer, place_wine, reach_and_drag, slide_block, stack_cups, turn_oven_on
+from tasks.solvers.colosseum import basketball_in_hoop, hinged_lid, hockey, insert_peg, meat_on_grill, open_drawer, place_wine, reach_and_drag, slide_block, stack_cups, turn_oven_on
 from tasks.solvers.registry import register_demonstrator
 
 register_demonstrator("OpenDrawer-v1")(open_drawer.solve)
@@ -13,3 +13,4 @@ register_demonstrator("TurnOvenOn-v1")(turn_oven_on.solve)
 register_demonstrator("PlaceWineAtRackLocation-v1")(place_wine.solve)
 register_demonstrator("StackCups-v1")(stack_cups.solve)
 register_demonstrator("ReachAndDrag-v1")(reach_and_drag.solve)
+register_demonstrator("Hockey-v1")(hockey.solve)

@@ -24,12 +24,15 @@ def horizontal(v: Sequence[float]) -> np.ndarray:
 def pick(arm: ScriptedArm, point: np.ndarray, closing: Sequence[float], hovers: Sequence[float] = HOVERS,
          lift: float = 0.12) -> None:
     """Open, descend top-down onto ``point`` (the TCP's grasp point) with the fingers closing along ``closing``,
-    grasp, and lift straight up by ``lift``."""
+    grasp, and lift straight up by ``lift`` (or, where that straight motion cannot be planned, by 70 % or 50 % of
+    it)."""
     arm.open_gripper()
     arm.hover_and_descend(lambda h: arm.top_down_pose(point + [0.0, 0.0, h], closing), hovers,
                           arm.top_down_pose(point, closing))
     arm.close_gripper()
-    arm.move(arm.top_down_pose(point + [0.0, 0.0, lift], closing), ignore_collision=True)
+    (plan,) = first_feasible_chain(arm, [[arm.top_down_pose(point + [0.0, 0.0, f * lift], closing)]
+                                         for f in (1.0, 0.7, 0.5)])
+    arm.execute(plan, ignore_collision=True)
 
 
 def place_down(arm: ScriptedArm, point: np.ndarray, closing: Sequence[float], hovers: Sequence[float] = HOVERS,

@@ -1,0 +1,27 @@
+# Colosseum perturbations of Hockey-v1 (fields: tasks/perturbations/config.py). Applicability follows the
+# SAM2Act paper's appendix table for The Colosseum; friction and mass apply to free rigid manipulated objects.
+task: Hockey-v1
+manipulated:              # MO: the hockey stick and the ball it hits
+  objects: [stick, ball]
+  size: [0.95, 1.05]      # The Colosseum: stick 0.95-1.05 (ball 0.75-1.25)
+receiving:                # RO: the goal
+  objects: [goal]
+  size: [0.85, 1.15]
+object_mass: [0.05, 0.3]  # kg (The Colosseum: ball 0.1-0.5)
+object_friction: [0.75, 1.0]
+light_color: [0.0, 0.5]
+table_color: [0.25, 1.0]
+camera_pose:
+  cameras: [front, left_shoulder, right_shoulder]
+  position: 0.10
+  euler: 0.05
+distractor:
+  per_area: 2
+  # [x_min, x_max, y_min, y_max]: beyond the goal (x <= 0.21), where the arm never goes.
+  areas:
+    - [0.28, 0.44, -0.40, -0.06]
+    - [0.28, 0.44, 0.06, 0.36]
+  half_size: [0.015, 0.035]
+  min_gap: 0.03
+not_applicable:
+  mo_texture: "The Colosseum leaves it out for this task (paper appendix table: -)"
