@@ -3,6 +3,13 @@
     python -m eval.colosseum results.json      # {task: {setting: rate | {seed: success, ...}}}
     python -m eval.colosseum runs/eval/sam2act_plus   # the <setting>/results.json that `python -m eval` wrote
 
+The Colosseum suite (``tasks.colosseum.TASKS``): evaluate a checkpoint trained on the unperturbed suite under each
+setting (``python -m eval --checkpoint C --tasks <suite> --perturbation F --out runs/eval/colosseum``, once per
+setting in ``none``, the factors and ``all``), then ``python -m eval.colosseum runs/eval/colosseum``. The table
+then has the paper's shape: per task x factor success and each factor's task-average signed change. Tasks are
+listed in the suite's (the paper's table's) order; a result for a factor that does not apply to its task (the
+task's ``configs/colosseum/<task>.yaml``) is an error, not a silent cell.
+
 Averaging convention (the one stated in the README):
 
 - Per task and factor, the signed relative change against the task's baseline:
@@ -57,6 +64,29 @@ def success_rate(value) -> float:
     if not 0.0 <= rate <= 1.0:
         raise InputError(f"success rate {value!r} is outside [0, 1]")
     return rate
+
+
+def check_applicable(results: Mapping[str, Mapping[str, object]]) -> None:
+    """Raise InputError for a (task, factor) result where the task's Colosseum config says the factor does not apply
+    (tasks without a config, such as ManiSkill's own, are not checked)."""
+    from tasks.perturbations.config import CONFIG_DIR, config_name, load_task_config
+    from tasks.perturbations.factors import FACTORS
+
+    for task, per_task in results.items():
+        if not (CONFIG_DIR / f"{config_name(task)}.yaml").is_file():
+            continue
+        applicable, reasons = load_task_config(task).applicability()
+        wrong = sorted(s for s in per_task if s in FACTORS and s not in applicable)
+        if wrong:
+            raise InputError(f"{task}: results for factor(s) {wrong} that do not apply to it "
+                             f"({'; '.join(f'{f}: {reasons[f]}' for f in wrong)})")
+
+
+def suite_order(tasks: list[str]) -> list[str]:
+    """``tasks`` with The Colosseum suite's tasks first, in the paper's table order, then the others as given."""
+    from tasks.colosseum import TASKS as SUITE
+
+    return [t for t in SUITE if t in tasks] + [t for t in tasks if t not in SUITE]
 
 
 def colosseum_table(results: Mapping[str, Mapping[str, object]]) -> list[FactorRow]:
@@ -164,7 +194,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     with input_errors(parser):
         results = read_results(args.results)
-        table = markdown(colosseum_table(results), list(results))
+        check_applicable(results)
+        table = markdown(colosseum_table(results), suite_order(list(results)))
     print(table)
     return 0
 

@@ -68,7 +68,8 @@ def jobs_for(env_ids: Iterable[str], settings: Iterable[str], seeds: list[int], 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--tasks", nargs="+", default=list(tasks.TASKS), choices=list(tasks.TASKS))
+    parser.add_argument("--tasks", nargs="+", default=list(tasks.TASKS),
+                        choices=list(tasks.TASKS) + list(tasks.COLOSSEUM_TASKS))
     parser.add_argument("--settings", nargs="+", default=list(SETTINGS), choices=list(SETTINGS))
     parser.add_argument("--seeds", type=int, default=20, help="number of seeds per (task, setting)")
     parser.add_argument("--seed-start", type=int, default=0)
