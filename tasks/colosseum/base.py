@@ -61,9 +61,6 @@ class ColosseumEnv(TabletopTaskEnv):
         rows = [rng.permutation(n) for rng in self._batched_episode_rng[env_idx]]
         return torch.as_tensor(np.stack(rows), dtype=torch.long, device=self.device)
 
-    def _get_obs_extra(self, info: dict) -> dict[str, torch.Tensor]:
-        return dict(tcp_pose=self.agent.tcp_pose.raw_pose)
-
 
 # ---------------------------------------------------------------------- poses
 def yaw_quat(yaw: torch.Tensor) -> torch.Tensor:
@@ -105,11 +102,6 @@ def in_box(p: torch.Tensor, center: torch.Tensor, half: Sequence[float] | torch.
         d = torch.cat([rotate_z(d[:, :2], -yaw), d[:, 2:]], dim=1)
     half = torch.as_tensor(half, dtype=p.dtype, device=p.device)
     return (d.abs() <= half).all(dim=1)
-
-
-def at_rest(actor: Actor, speed: float = 0.05) -> torch.Tensor:
-    """(B,) bool: the actor moves slower than ``speed`` m/s."""
-    return torch.linalg.norm(actor.linear_velocity, dim=1) < speed
 
 
 # ---------------------------------------------------------------------- builders
@@ -155,12 +147,13 @@ def ring_of_boxes(builder, centre: Sequence[float], radius: float, tube: float, 
         add_box(builder, c, [tube, half_len, tube], mat, scale, q=q)
 
 
-def build_static(scene, name: str, parts, initial_xyz: Sequence[float], kinematic: bool = False) -> Actor:
-    """A static (or kinematic) actor from ``parts(builder)`` (a function adding its shapes)."""
+def build_fixture(scene, name: str, parts, initial_xyz: Sequence[float]) -> Actor:
+    """A kinematic actor (fixed in the scene, moved between episodes) from ``parts(builder)``, a function adding
+    its shapes."""
     builder = scene.create_actor_builder()
     parts(builder)
     builder.initial_pose = sapien.Pose(list(initial_xyz))
-    return builder.build_kinematic(name=name) if kinematic else builder.build_static(name=name)
+    return builder.build_kinematic(name=name)
 
 
 def build_dynamic(scene, name: str, parts, initial_xyz: Sequence[float]) -> Actor:

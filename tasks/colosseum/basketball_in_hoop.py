@@ -14,7 +14,7 @@ import torch
 
 from mani_skill.utils.registration import register_env
 
-from tasks.colosseum.base import (ColosseumEnv, add_box, build_dynamic, build_static, material, place,
+from tasks.colosseum.base import (ColosseumEnv, add_box, build_dynamic, build_fixture, material, place,
                                   ring_of_boxes)
 
 BALL_RADIUS = 0.03
@@ -45,7 +45,7 @@ class BasketballInHoopEnv(ColosseumEnv):
     def _load_task_objects(self, options: dict) -> None:
         s = self.object_scale("hoop")
         # The actor's origin is under the ring's centre.
-        self.hoop = build_static(self.scene, "hoop", lambda b: _hoop_parts(b, s), (0.13, -0.09, 0.0), kinematic=True)
+        self.hoop = build_fixture(self.scene, "hoop", lambda b: _hoop_parts(b, s), (0.13, -0.09, 0.0))
         r = BALL_RADIUS * self.object_scale("ball")
 
         def ball(builder) -> None:

@@ -15,7 +15,7 @@ import torch
 from mani_skill.utils.building import actors
 from mani_skill.utils.registration import register_env
 
-from tasks.colosseum.base import ColosseumEnv, add_box, build_dynamic, build_static, in_box, material, place
+from tasks.colosseum.base import ColosseumEnv, add_box, build_dynamic, build_fixture, in_box, material, place
 
 STICK_HALF = (0.012, 0.12, 0.012)
 BALL_RADIUS = 0.022
@@ -51,8 +51,8 @@ class HockeyEnv(ColosseumEnv):
             builder.add_sphere_visual(radius=r, material=material((0.95, 0.85, 0.1), 0.5))
 
         self.ball = build_dynamic(self.scene, "ball", ball, (-0.04, 0.0, r))
-        self.goal = build_static(self.scene, "goal", lambda b: _goal_parts(b, self.object_scale("goal")),
-                                 (0.11, 0.0, 0.0), kinematic=True)
+        self.goal = build_fixture(self.scene, "goal", lambda b: _goal_parts(b, self.object_scale("goal")),
+                                 (0.11, 0.0, 0.0))
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
         b = len(env_idx)

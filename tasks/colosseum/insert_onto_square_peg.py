@@ -11,12 +11,11 @@ spoke's axis and below the spoke's top by more than 2 cm.
 """
 from __future__ import annotations
 
-import sapien
 import torch
 
 from mani_skill.utils.registration import register_env
 
-from tasks.colosseum.base import (COLORS, ColosseumEnv, add_box, build_dynamic, build_static, material, place,
+from tasks.colosseum.base import (COLORS, ColosseumEnv, add_box, build_dynamic, build_fixture, material, place,
                                   yaw_quat)
 
 PLATE_HALF = (0.05, 0.17, 0.01)
@@ -45,17 +44,17 @@ class InsertOntoSquarePegEnv(ColosseumEnv):
 
     def _load_task_objects(self, options: dict) -> None:
         s = self.object_scale("plate")
-        self.plate = build_static(self.scene, "plate", lambda b: add_box(b, (0, 0, PLATE_HALF[2]), PLATE_HALF,
+        self.plate = build_fixture(self.scene, "plate", lambda b: add_box(b, (0, 0, PLATE_HALF[2]), PLATE_HALF,
                                                                          material((0.45, 0.3, 0.2), 0.7), s),
-                                  (0.1, -0.1, 0.0), kinematic=True)
+                                  (0.1, -0.1, 0.0))
         self.spokes = []
         for k, name in enumerate(self.VARIATION_NAMES):
             sk = self.object_scale(f"spoke_{k}")
-            self.spokes.append(build_static(
+            self.spokes.append(build_fixture(
                 self.scene, f"spoke_{k}",
                 lambda b, sk=sk, name=name: add_box(b, (0, 0, SPOKE_HEIGHT / 2), (SPOKE_HALF, SPOKE_HALF, SPOKE_HEIGHT / 2),
                                                     material(COLORS[name], 0.5), sk),
-                (0.1, -0.1 + (k - 1) * SPOKE_GAP, 2 * PLATE_HALF[2] * s), kinematic=True))
+                (0.1, -0.1 + (k - 1) * SPOKE_GAP, 2 * PLATE_HALF[2] * s)))
         r = self.object_scale("ring")
         self.ring = build_dynamic(self.scene, "ring", lambda b: _ring_parts(b, r), (0.0, 0.16, RING_HALF_HEIGHT * r))
 

@@ -15,7 +15,7 @@ import torch
 
 from mani_skill.utils.registration import register_env
 
-from tasks.colosseum.base import (ColosseumEnv, add_box, add_cylinder, build_dynamic, build_static, in_box,
+from tasks.colosseum.base import (ColosseumEnv, add_box, add_cylinder, build_dynamic, build_fixture, in_box,
                                   material, place, yaw_quat)
 
 GRILL_HALF = (0.11, 0.15, 0.05)  # body half extents; the grate is the body's top face at z = 0.10
@@ -42,8 +42,8 @@ class MeatOnGrillEnv(ColosseumEnv):
     INSTRUCTION = "put the {} on the grill"
 
     def _load_task_objects(self, options: dict) -> None:
-        self.grill = build_static(self.scene, "grill", lambda b: _grill_parts(b, self.object_scale("grill")),
-                                  (0.08, -0.2, 0.0), kinematic=True)
+        self.grill = build_fixture(self.scene, "grill", lambda b: _grill_parts(b, self.object_scale("grill")),
+                                  (0.08, -0.2, 0.0))
         s = self.object_scale("chicken")
         chicken = material((0.85, 0.6, 0.35), 0.7)
         self.chicken = build_dynamic(

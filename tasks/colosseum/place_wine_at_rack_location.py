@@ -17,7 +17,7 @@ import torch
 
 from mani_skill.utils.registration import register_env
 
-from tasks.colosseum.base import ColosseumEnv, add_box, add_cylinder, build_dynamic, build_static, material, place
+from tasks.colosseum.base import ColosseumEnv, add_box, add_cylinder, build_dynamic, build_fixture, material, place
 
 BODY_RADIUS, BODY_HALF = 0.03, 0.10
 NECK_RADIUS, NECK_HALF = 0.012, 0.04
@@ -59,8 +59,8 @@ class PlaceWineAtRackLocationEnv(ColosseumEnv):
     def _load_task_objects(self, options: dict) -> None:
         s = self.object_scale("bottle")
         self.bottle = build_dynamic(self.scene, "bottle", lambda b: _bottle_parts(b, s), (0.0, 0.18, BODY_HALF * s))
-        self.rack = build_static(self.scene, "rack", lambda b: _rack_parts(b, self.object_scale("rack")),
-                                 (0.07, -0.11, 0.0), kinematic=True)
+        self.rack = build_fixture(self.scene, "rack", lambda b: _rack_parts(b, self.object_scale("rack")),
+                                 (0.07, -0.11, 0.0))
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
         b = len(env_idx)
