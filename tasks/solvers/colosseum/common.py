@@ -76,11 +76,3 @@ def first_feasible_chain(arm: ScriptedArm, candidates: Sequence[Sequence]) -> li
             failure = e
     raise PlanningFailed(f"none of {len(candidates)} candidate motion chains plans: {failure}")
 
-
-def open_partly(arm: ScriptedArm, gripper: float, steps: int = 6) -> None:
-    """Open the fingers only to the gripper action ``gripper`` (-1 closed .. 1 fully open, 8 cm), holding the arm:
-    releases a thin object in a tight space; the following motions keep that opening."""
-    if not -1.0 <= gripper <= 1.0:
-        raise ValueError(f"gripper action {gripper} out of range [-1, 1]")
-    arm.solver.gripper_state = gripper
-    hold(arm, steps)
