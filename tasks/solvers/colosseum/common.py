@@ -76,3 +76,25 @@ def first_feasible_chain(arm: ScriptedArm, candidates: Sequence[Sequence]) -> li
             failure = e
     raise PlanningFailed(f"none of {len(candidates)} candidate motion chains plans: {failure}")
 
+
+
+def pick_stick(arm: ScriptedArm, stick: np.ndarray, stick_half_z: float, closing: Sequence[float],
+               min_grasp_height: float, carry: float) -> float:
+    """Grasp a stick lying on the table at its middle, top-down, and lift it to ``carry`` -> how far the stick's
+    bottom hangs below the TCP (m), to lower it to a height above the table."""
+    grasp = np.r_[stick[:2], max(stick[2], min_grasp_height)]
+    pick(arm, grasp, closing, lift=carry - grasp[2])
+    task = arm.base_env
+    return float(task.agent.tcp.pose.p[0, 2] - task.stick.pose.p[0, 2]) + stick_half_z
+
+
+def sweep_stick(arm: ScriptedArm, start: np.ndarray, end: np.ndarray, direction: np.ndarray, carry: float,
+                settle_steps: int) -> None:
+    """Lower the held stick at ``start`` (TCP position), sweep it straight to ``end`` and lift it 8 cm, holding it
+    across the sweep (the stick lies across the closing axis, so the fingers close along ``direction``; the
+    opposite closing is tried when that does not plan); then let the scene settle for ``settle_steps``."""
+    chains = [[arm.top_down_pose(p, closing) for p in (start + [0.0, 0.0, carry], start, end, end + [0.0, 0.0, 0.08])]
+              for closing in (direction, -direction)]
+    for k, plan in enumerate(first_feasible_chain(arm, chains)):
+        arm.execute(plan, ignore_collision=k in (1, 2))  # the lowering and the sweep touch the table and the object
+    hold(arm, settle_steps)

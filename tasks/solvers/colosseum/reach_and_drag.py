@@ -7,7 +7,7 @@ import numpy as np
 
 from tasks.planner import PlanningFailed, ScriptedArm, final_success, reset_for_demo
 from tasks.colosseum.reach_and_drag import STICK_HALF
-from tasks.solvers.colosseum.common import first_feasible_chain, hold, horizontal, np0, pick
+from tasks.solvers.colosseum.common import horizontal, np0, pick_stick, sweep_stick
 
 GRASP_CLOSING = np.array([1.0, 0.0, 0.0])  # across the stick (it lies along y)
 MIN_GRASP_HEIGHT = 0.014
@@ -25,19 +25,12 @@ def solve(env, seed: int, variation: int | None = None) -> bool:
     stick_half_x = STICK_HALF[0] * task.object_scale("stick")
     drag = horizontal(target - cube)
     try:
-        grasp = np.r_[stick[:2], max(stick[2], MIN_GRASP_HEIGHT)]
-        pick(arm, grasp, GRASP_CLOSING, lift=CARRY - grasp[2])
-        below = float(task.agent.tcp.pose.p[0, 2] - task.stick.pose.p[0, 2]) + STICK_HALF[2] * task.object_scale("stick")
-        # The stick lies across the closing axis: close along the drag to hold it across the drag.
+        below = pick_stick(arm, stick, STICK_HALF[2] * task.object_scale("stick"), GRASP_CLOSING, MIN_GRASP_HEIGHT,
+                           CARRY)
         start = cube - (cube_half + BEYOND + stick_half_x) * drag
         end = target - (cube_half + stick_half_x) * drag
         start[2] = end[2] = DRAG_HEIGHT + below
-        chains = [[arm.top_down_pose(p, closing) for p in (start + [0.0, 0.0, CARRY], start, end, end + [0.0, 0.0, 0.08])]
-                  for closing in (drag, -drag)]
-        plans = first_feasible_chain(arm, chains)
-        for k, plan in enumerate(plans):
-            arm.execute(plan, ignore_collision=k in (1, 2))
-        hold(arm, 5)
+        sweep_stick(arm, start, end, drag, CARRY, settle_steps=5)
     except PlanningFailed as e:
         return arm.failed(e)
     return final_success(env)
