@@ -63,6 +63,25 @@ class ColosseumEnv(TabletopTaskEnv):
 
 
 # ---------------------------------------------------------------------- poses
+def named_target_success(env: ColosseumEnv, obj: Actor, obj_half_z: float, target_half: float
+                         ) -> dict[str, torch.Tensor]:
+    """``evaluate()`` of a task whose variation names one of ``env.targets``, flat squares of half side
+    ``target_half`` x their scale: success when ``obj``'s centre lies over the named target and ``obj`` rests on the
+    table (its centre within 1 cm of ``obj_half_z``), plus the xy distance to the target and the variation."""
+    k = env._variation
+    half = target_half * torch.tensor([env.object_scale(f"target_{i}") for i in range(len(env.targets))],
+                                      device=env.device)[k]
+    d = obj.pose.p - named_target_center(env)
+    on = (d[:, :2].abs() <= half[:, None]).all(dim=1)
+    resting = obj.pose.p[:, 2] < obj_half_z + 0.01
+    return dict(success=on & resting, distance=torch.linalg.norm(d[:, :2], dim=1), variation=k.clone())
+
+
+def named_target_center(env: ColosseumEnv) -> torch.Tensor:
+    """(num_envs, 3) world centre of the target in ``env.targets`` the episode's variation names."""
+    return torch.stack([t.pose.p for t in env.targets], dim=1)[torch.arange(env.num_envs), env._variation]
+
+
 def yaw_quat(yaw: torch.Tensor) -> torch.Tensor:
     """(B,) yaw angles about world z -> (B, 4) wxyz quaternions."""
     q = torch.zeros(len(yaw), 4, device=yaw.device)

@@ -17,7 +17,7 @@ import torch
 from mani_skill.utils.building import actors
 from mani_skill.utils.registration import register_env
 
-from tasks.colosseum.base import COLORS, ColosseumEnv, place
+from tasks.colosseum.base import COLORS, ColosseumEnv, named_target_center, named_target_success, place
 
 STICK_HALF = (0.012, 0.13, 0.012)
 CUBE_HALF = 0.02
@@ -66,13 +66,7 @@ class ReachAndDragEnv(ColosseumEnv):
 
     def target_center(self) -> torch.Tensor:
         """(num_envs, 3) world centre of the named target."""
-        return torch.stack([t.pose.p for t in self.targets], dim=1)[torch.arange(self.num_envs), self._variation]
+        return named_target_center(self)
 
     def evaluate(self) -> dict[str, torch.Tensor]:
-        k = self._variation
-        half = TARGET_HALF * torch.tensor([self.object_scale(f"target_{i}") for i in range(len(self.targets))],
-                                          device=self.device)[k]
-        d = self.cube.pose.p - self.target_center()
-        on = (d[:, :2].abs() <= half[:, None]).all(dim=1)
-        resting = self.cube.pose.p[:, 2] < CUBE_HALF * self.object_scale("cube") + 0.01
-        return dict(success=on & resting, distance=torch.linalg.norm(d[:, :2], dim=1), variation=k.clone())
+        return named_target_success(self, self.cube, CUBE_HALF * self.object_scale("cube"), TARGET_HALF)
