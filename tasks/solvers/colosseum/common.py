@@ -98,3 +98,15 @@ def sweep_stick(arm: ScriptedArm, start: np.ndarray, end: np.ndarray, direction:
     for k, plan in enumerate(first_feasible_chain(arm, chains)):
         arm.execute(plan, ignore_collision=k in (1, 2))  # the lowering and the sweep touch the table and the object
     hold(arm, settle_steps)
+
+
+def lower_and_release(arm: ScriptedArm, above: np.ndarray, down: np.ndarray, closing: Sequence[float],
+                      carry_ignores_collision: bool) -> None:
+    """Carry the held object to the TCP position ``above``, lower it to ``down`` (contact allowed), open the
+    gripper, back up to ``above`` and let the scene settle (both motions are planned before either runs)."""
+    carry, lower = first_feasible_chain(arm, [[arm.top_down_pose(above, closing), arm.top_down_pose(down, closing)]])
+    arm.execute(carry, ignore_collision=carry_ignores_collision)
+    arm.execute(lower, ignore_collision=True)
+    arm.open_gripper()
+    arm.move(arm.top_down_pose(above, closing))
+    hold(arm, 5)

@@ -6,7 +6,7 @@ import numpy as np
 
 from tasks.planner import PlanningFailed, ScriptedArm, final_success, reset_for_demo
 from tasks.colosseum.insert_onto_square_peg import PLATE_HALF, RING_INNER, RING_OUTER
-from tasks.solvers.colosseum.common import first_feasible_chain, hold, np0, pick
+from tasks.solvers.colosseum.common import lower_and_release, np0, pick
 
 CARRY_ABOVE = 0.05  # ring height above the spoke's top while it is carried over
 DROP_ABOVE_PLATE = 0.035  # ring centre height above the plate at release
@@ -34,12 +34,7 @@ def solve(env, seed: int, variation: int | None = None) -> bool:
         above = np.r_[top[:2] - offset[:2], top[2] + CARRY_ABOVE - offset[2]]
         down = above.copy()
         down[2] = 2 * PLATE_HALF[2] * task.object_scale("plate") + DROP_ABOVE_PLATE - offset[2]
-        plans = first_feasible_chain(arm, [[arm.top_down_pose(above, out), arm.top_down_pose(down, out)]])
-        arm.execute(plans[0])
-        arm.execute(plans[1], ignore_collision=True)
-        arm.open_gripper()
-        arm.move(arm.top_down_pose(above, out))
-        hold(arm, 5)
+        lower_and_release(arm, above, down, out, carry_ignores_collision=False)
     except PlanningFailed as e:
         return arm.failed(e)
     return final_success(env)

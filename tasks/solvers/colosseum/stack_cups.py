@@ -7,7 +7,7 @@ import numpy as np
 
 from tasks.planner import PlanningFailed, ScriptedArm, final_success, reset_for_demo
 from tasks.colosseum.stack_cups import HEIGHT, NEST_STEP, R1, WALL
-from tasks.solvers.colosseum.common import first_feasible_chain, hold, np0, pick
+from tasks.solvers.colosseum.common import lower_and_release, np0, pick
 
 CLOSING = np.array([1.0, 0.0, 0.0])  # radial at the rim wall facing the robot; the hand spans along x, not the row
 GRASP_BELOW_RIM = 0.008
@@ -31,12 +31,7 @@ def solve(env, seed: int, variation: int | None = None) -> bool:
             offset = np0(cup.pose.p) - np0(task.agent.tcp.pose.p)  # the cup's base centre from the TCP
             above = np.r_[under[:2] - offset[:2], top_of_stack + CLEAR - offset[2]]
             down = np.r_[above[:2], under[2] + level * NEST_STEP + DROP - offset[2]]
-            carry, lower = first_feasible_chain(arm, [[arm.top_down_pose(above, CLOSING), arm.top_down_pose(down, CLOSING)]])
-            arm.execute(carry, ignore_collision=True)
-            arm.execute(lower, ignore_collision=True)
-            arm.open_gripper()
-            arm.move(arm.top_down_pose(above, CLOSING))
-            hold(arm, 5)
+            lower_and_release(arm, above, down, CLOSING, carry_ignores_collision=True)
     except PlanningFailed as e:
         return arm.failed(e)
     return final_success(env)
