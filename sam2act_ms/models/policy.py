@@ -151,6 +151,12 @@ class KeyframeActor:
         ``reset()``; SAM2Act+ also keeps the step's memory)."""
         return self.predict_keyframe(obs, instruction).action()
 
+    @classmethod
+    def from_checkpoint(cls, path: str | Path, device: str | torch.device = "cpu"):
+        """The network a training run saved (``trainer.stage1`` / ``stage2``'s ``checkpoints/*.pt``; each class
+        loads its own stage, ``from_state``), in eval mode on ``device``."""
+        return cls.from_state(load_checkpoint(path), path).to(device).eval()
+
 
 class SAM2ActPolicy(KeyframeActor, nn.Module):
     def __init__(self, cfg: SAM2ActConfig):
@@ -315,11 +321,6 @@ class SAM2ActPolicy(KeyframeActor, nn.Module):
             out = self(batch, use_targets=False, coarse=None if coarse_step is None else coarse_step(batch))
         self.keyframe_index += 1
         return KeyframePrediction.from_output(out)
-
-    @classmethod
-    def from_checkpoint(cls, path: str | Path, device: str | torch.device = "cpu") -> "SAM2ActPolicy":
-        """The SAM2Act network a stage-1 run saved (``trainer.stage1``'s ``checkpoints/*.pt``), in eval mode."""
-        return cls.from_state(load_checkpoint(path), path).to(device).eval()
 
     @classmethod
     def from_state(cls, state: dict, path: str | Path = "checkpoint") -> "SAM2ActPolicy":

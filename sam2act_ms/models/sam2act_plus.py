@@ -32,7 +32,6 @@ from sam2act_ms.utils.config import apply_overrides, from_dict, load_yaml
 from .config import SAM2ActConfig
 from .memory import CoarseMemory, MemoryConfig
 from .mvt import NUM_VIEWS
-from .checkpoint import load_checkpoint
 from .policy import CoarseOutput, KeyframeActor, KeyframePrediction, SAM2ActPolicy, build_policy, eval_mode
 
 
@@ -131,11 +130,6 @@ class SAM2ActPlus(KeyframeActor, nn.Module):
         memory for the next steps of the episode."""
         with eval_mode(self):
             return self.policy.predict_keyframe(obs, instruction, coarse_step=self.forward_coarse)
-
-    @classmethod
-    def from_checkpoint(cls, path: str | Path, device: str | torch.device = "cpu") -> "SAM2ActPlus":
-        """The SAM2Act+ network a stage-2 run saved (``trainer.stage2``'s ``checkpoints/*.pt``), in eval mode."""
-        return cls.from_state(load_checkpoint(path), path).to(device).eval()
 
     @classmethod
     def from_state(cls, state: dict, path: str | Path = "checkpoint") -> "SAM2ActPlus":
