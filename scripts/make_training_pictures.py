@@ -48,7 +48,7 @@ def main() -> None:
     sample = replay.transition_buffer(args.samples, torch.Generator().manual_seed(0)).sample()
     batch = model_batch(sample, replay.instructions, policy.instructions, policy.cfg, NO_AUGMENT, None, cpu)
     for i in range(args.samples):
-        one = {k: v[i:i + 1] for k, v in batch.items()}
+        one = batch[i:i + 1]
         task = replay.env_ids[int(sample["task"][i])]
         rows.append(_labelled(heatmap_image(policy, one), f"stage 1 (step {info['step']}): {task}, keyframe "
                                                           f"{int(sample['keyframe'][i])}; top / front / side"))

@@ -38,15 +38,8 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from sam2act_ms.data.episode_file import (
-    Episode,
-    Keyframes,
-    episode_paths,
-    episode_status,
-    load_episode,
-    write_episode,
-    write_failure,
-)
+from sam2act_ms.data.episode import Episode, Keyframes
+from sam2act_ms.data.episode_file import episode_paths, episode_status, load_episode, write_episode, write_failure
 from sam2act_ms.data.mcap_episode import write_episode_mcap
 from sam2act_ms.utils.cli import InputError, check_output_dir, input_errors, make_parser
 from sam2act_ms.utils.io import write_json_atomic

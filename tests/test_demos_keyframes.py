@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sam2act_ms.data.episode_file import Keyframes, Trajectory
+from sam2act_ms.data.episode import Keyframes, Trajectory
 from sam2act_ms.data.keyframes import KeyframeConfig, extract_keyframes, motion_flags, settle_gripper_keyframes
 
 FREQ = 20.0

@@ -13,7 +13,8 @@ REPO = Path(__file__).resolve().parents[1]
 WRITER = r'''
 import dataclasses, sys, zlib
 import numpy as np
-from sam2act_ms.data.episode_file import Episode, Keyframes, Trajectory, write_episode
+from sam2act_ms.data.episode import Episode, Keyframes, Trajectory
+from sam2act_ms.data.episode_file import write_episode
 
 T, K, F = 6, 3, 2
 data = lambda name, *shape: np.random.default_rng(zlib.crc32(name.encode())).normal(size=shape)  # by name only

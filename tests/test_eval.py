@@ -14,7 +14,7 @@ from eval.rollout import Rollout
 from sam2act_ms.models.checkpoint import load_policy
 from sam2act_ms.data.episode_file import iter_episodes
 from sam2act_ms.models.config import ProprioConfig
-from sam2act_ms.models.policy import make_proprio
+from sam2act_ms.models.inputs import make_proprio
 from sam2act_ms.models.sam2act_plus import SAM2ActPlus
 from trainer import stage1
 from trainer.config import DataConfig, OptimConfig, RunConfig

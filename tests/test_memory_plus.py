@@ -3,6 +3,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from tensordict import TensorDict
 
 from synthetic_scenes import tabletop_observation
 from sam2act_ms.models import load_model_config
@@ -17,12 +18,12 @@ def build(overrides: list[str] | None = None, seed: int = 0) -> SAM2ActPlus:
     return build_sam2act_plus(load_plus_config(CPU_YAML, overrides))
 
 
-def random_batch(b: int = 2, n: int = 1500, seed: int = 0, window: int | None = None) -> dict[str, torch.Tensor]:
-    """A training batch (or a window batch with every tensor (B, T, ...)) of random scenes inside the bounds."""
+def random_batch(b: int = 2, n: int = 1500, seed: int = 0, window: int | None = None) -> TensorDict:
+    """A training batch (B,) (or a window batch (B, T)) of random scenes inside the bounds."""
     g = torch.Generator().manual_seed(seed)
     lead = (b,) if window is None else (b, window)
     lo, hi = torch.tensor([-0.3, -0.35, 0.0]), torch.tensor([0.4, 0.35, 0.5])
-    return {
+    return TensorDict({
         "points": lo + (hi - lo) * torch.rand(*lead, n, 3, generator=g),
         "rgb": torch.rand(*lead, n, 3, generator=g),
         "valid": torch.ones(*lead, n, dtype=torch.bool),
@@ -33,7 +34,7 @@ def random_batch(b: int = 2, n: int = 1500, seed: int = 0, window: int | None = 
         "target_quat": torch.tensor([1.0, 0.0, 0.0, 0.0]).expand(*lead, 4).clone(),
         "gripper_open": torch.ones(*lead, dtype=torch.long),
         "ignore_collision": torch.zeros(*lead, dtype=torch.long),
-    }
+    }, batch_size=list(lead))
 
 
 @pytest.fixture(scope="module")
@@ -106,11 +107,11 @@ def test_window_gradients_flow_through_the_memories():
     assert grad is not None and grad.abs().sum() > 0
 
 
-def test_window_batch_must_share_one_length(plus):
-    window = random_batch(window=3)
-    window["proprio"] = window["proprio"][:, :2]
-    with pytest.raises(ValueError, match="same T"):
-        plus.forward_window(window)
+def test_window_batch_must_be_a_b_by_t_tensordict(plus):
+    with pytest.raises(ValueError, match=r"TensorDict of batch size \(B, T\), got dict"):
+        plus.forward_window(random_batch(window=3).to_dict())
+    with pytest.raises(ValueError, match=r"got TensorDict of batch size \(2,\)"):
+        plus.forward_window(random_batch())
 
 
 def test_predict_keeps_the_bank_across_keyframes_and_resets(plus):

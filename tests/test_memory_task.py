@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from tensordict import TensorDict
 import torch.nn.functional as F
 from torch import nn
 
@@ -108,8 +109,8 @@ def test_memory_model_solves_the_task():
 BLOB_CENTRES = torch.tensor([[0.2, 0.25, 0.05], [0.2, -0.25, 0.05]])
 
 
-def point_cloud_windows(cues: torch.Tensor, steps: int) -> dict[str, torch.Tensor]:
-    """cues (B,) in {0, 1} -> a SAM2Act+ window batch (every tensor (B, T, ...)); last steps identical for all B."""
+def point_cloud_windows(cues: torch.Tensor, steps: int) -> TensorDict:
+    """cues (B,) in {0, 1} -> a SAM2Act+ window batch (B, T); last steps identical for all B."""
     g = torch.Generator().manual_seed(0)
     b = cues.shape[0]
     xy = torch.rand(400, 2, generator=g) * torch.tensor([0.8, 1.0]) + torch.tensor([-0.3, -0.5])
@@ -119,10 +120,10 @@ def point_cloud_windows(cues: torch.Tensor, steps: int) -> dict[str, torch.Tenso
     valid = torch.ones(b, steps, 500, dtype=torch.bool)
     valid[:, 1:, 400:] = False
     rgb = torch.cat([torch.full((400, 3), 0.5), torch.tensor([0.9, 0.1, 0.1]).expand(100, 3)])
-    return {"points": torch.cat([table, blob], 2), "rgb": rgb.expand(b, steps, -1, -1), "valid": valid,
-            "proprio": torch.zeros(b, steps, 4), "lang_tokens": torch.zeros(b, steps, 4, 384),
-            "lang_mask": torch.ones(b, steps, 4, dtype=torch.bool),
-            "target_pos": BLOB_CENTRES[cues][:, None].expand(-1, steps, -1).clone()}
+    return TensorDict({"points": torch.cat([table, blob], 2), "rgb": rgb.expand(b, steps, -1, -1), "valid": valid,
+                       "proprio": torch.zeros(b, steps, 4), "lang_tokens": torch.zeros(b, steps, 4, 384),
+                       "lang_mask": torch.ones(b, steps, 4, dtype=torch.bool),
+                       "target_pos": BLOB_CENTRES[cues][:, None].expand(-1, steps, -1).clone()}, batch_size=[b, steps])
 
 
 @pytest.mark.slow

@@ -15,7 +15,7 @@ import torch
 import eval.offline as offline
 import trainer.batch
 import trainer.stage1 as stage1
-from eval.offline import load_eval_episodes, offline_metrics, scalar_metrics
+from eval.open_loop import NO_DECISION, load_eval_episodes, offline_metrics, scalar_metrics
 from sam2act_ms.data.episode_file import iter_episodes
 from sam2act_ms.models.policy import KeyframePrediction
 from sam2act_ms.models.checkpoint import load_checkpoint
@@ -157,6 +157,18 @@ def test_episodes_without_memory_fields_are_skipped_with_the_reason(episodes):
     assert "memory_decision" not in scalar_metrics({"tasks": {"t": {"overall": {
         "gripper_acc": 1.0, "collision_acc": 1.0, "fine_cm": None, "coarse_cm": None, "rotation_deg": None},
         "memory_decision": m}}})
+
+
+def test_a_task_without_memory_decisions_is_not_reported_as_old_demos(episodes):
+    """A task with no memory decision (The Colosseum's) records all-False flags and no anchors: nothing to
+    regenerate, and no episode counted as skipped."""
+    plain = copy.copy(episodes[0])
+    plain.keyframes = copy.copy(plain.keyframes)
+    plain.keyframes.memory_decision = np.zeros(len(plain.keyframes), bool)
+    plain.meta = {k: v for k, v in plain.meta.items() if k != "variation_anchors"}
+    m = offline_metrics(Oracle([plain]), [plain])["tasks"][plain.trajectory.env_id]["memory_decision"]
+    assert m["accuracy"] is None and m["count"] == 0 and m["skipped_episodes"] == 0
+    assert m["reason"] == NO_DECISION and "regenerate" not in m["reason"]
 
 
 # --------------------------------------------------------------------------------------------------- trainer

@@ -8,7 +8,7 @@ import pytest
 import torch
 
 import tasks
-from sam2act_ms.data.episode_file import Keyframes, map_nested
+from sam2act_ms.data.episode import Keyframes, map_nested
 from tasks.recording.recorder import DemoRecorder
 from tasks.planner import REST_QPOS
 from tasks.solvers.registry import get_demonstrator

@@ -6,14 +6,12 @@ from pathlib import Path
 from typing import Sequence
 
 import torch
-from tensordict import TensorDictBase
-from torch import Tensor
+from tensordict import TensorDict, TensorDictBase
 
 from sam2act_ms.data.replay import KeyframeReplay, build_replay
-from sam2act_ms.geometry import SceneBounds, fuse_cameras, se3_augment
 from sam2act_ms.models.config import SAM2ActConfig
 from sam2act_ms.models.language import InstructionEmbeddings
-from sam2act_ms.models.policy import make_proprio
+from sam2act_ms.models.inputs import augment_scene, model_inputs
 from sam2act_ms.utils.cli import InputError
 from trainer.config import AugmentConfig, DataConfig
 from trainer.distributed import Dist
@@ -33,39 +31,30 @@ def open_replay(data: DataConfig, cameras: list[str], ctx: Dist) -> KeyframeRepl
 
 def model_batch(sample: TensorDictBase, instructions: Sequence[str], embeddings: InstructionEmbeddings,
                 cfg: SAM2ActConfig, augment: AugmentConfig, generator: torch.Generator | None,
-                device: torch.device, group_size: int = 1) -> dict[str, Tensor]:
-    """Replay transitions (N,) -> the batch ``SAM2ActPolicy.compute_loss`` takes (every tensor (N, ...)).
+                device: torch.device, group_size: int = 1) -> TensorDict:
+    """Replay transitions (N,) -> the batch ``SAM2ActPolicy.compute_loss`` takes, a TensorDict (N,).
 
-    Fuses the cameras of the model config into a world-frame cloud, applies the augmentation (when enabled, with
-    ``generator``), builds the proprio from the finger joints and the keyframe step, and looks up the instruction
-    features (``instructions[sample["instruction"]]``). ``group_size`` consecutive samples share one augmentation
-    draw.
+    The inputs come from the policy's observation processor (``model_inputs``: the fused cameras, the proprio at
+    each transition's keyframe step, the features of ``instructions[sample["instruction"]]``); then the targets,
+    and the augmentation when enabled (with ``generator``; ``group_size`` consecutive samples share one draw).
     """
-    points, rgb, valid = fuse_cameras(sample["obs"].to_dict(), cfg.render.cameras)
-    target_pos, target_quat = sample["target_pos"].float(), sample["target_quat"].float()
+    batch = model_inputs(sample["obs"].to_dict(), torch.as_tensor(sample["keyframe"]),
+                         [instructions[i] for i in sample["instruction"].tolist()], cfg, embeddings)
+    batch.update({"target_pos": sample["target_pos"].float(), "target_quat": sample["target_quat"].float(),
+                  "gripper_open": torch.as_tensor(sample["gripper_open"]).long(),
+                  "ignore_collision": torch.as_tensor(sample["ignore_collision"]).long()})
     if augment.enabled:
-        bounds = SceneBounds(lo=cfg.render.scene_lo, hi=cfg.render.scene_hi)
-        points, target_pos, target_quat = se3_augment(points, valid, target_pos, target_quat, bounds,
-                                                      augment.trans_range, augment.yaw_range_deg, generator,
-                                                      group_size)
-    qpos = torch.as_tensor(sample["obs", "agent", "qpos"])
-    proprio = make_proprio(qpos[:, 7:9], torch.as_tensor(sample["keyframe"]), cfg.proprio)
-    lang_tokens, lang_mask = embeddings([instructions[i] for i in sample["instruction"].tolist()])
-    batch = {"points": points, "rgb": rgb, "valid": valid, "proprio": proprio,
-             "lang_tokens": lang_tokens, "lang_mask": lang_mask,
-             "target_pos": target_pos, "target_quat": target_quat,
-             "gripper_open": torch.as_tensor(sample["gripper_open"]).long(),
-             "ignore_collision": torch.as_tensor(sample["ignore_collision"]).long()}
-    return {k: v.to(device, non_blocking=True) for k, v in batch.items()}
+        augment_scene(batch, cfg, augment.trans_range, augment.yaw_range_deg, generator, group_size)
+    return batch.to(device, non_blocking=True)
 
 
 def window_batch(sample: TensorDictBase, num_windows: int, instructions: Sequence[str],
                  embeddings: InstructionEmbeddings, cfg: SAM2ActConfig, augment: AugmentConfig,
-                 generator: torch.Generator | None, device: torch.device) -> dict[str, Tensor]:
-    """A flat window sample (W * T,) -> the ``SAM2ActPlus.forward_window`` batch (every tensor (W, T, ...))."""
+                 generator: torch.Generator | None, device: torch.device) -> TensorDict:
+    """A flat window sample (W * T,) -> the ``SAM2ActPlus.forward_window`` batch, a TensorDict (W, T)."""
     group = sample.shape[0] // num_windows if augment.per_window else 1
-    flat = model_batch(sample, instructions, embeddings, cfg, augment, generator, device, group)
-    return {k: v.unflatten(0, (num_windows, -1)) for k, v in flat.items()}
+    return model_batch(sample, instructions, embeddings, cfg, augment, generator, device, group).unflatten(
+        0, (num_windows, -1))
 
 
 __all__ = ["model_batch", "open_replay", "window_batch"]

@@ -58,7 +58,7 @@ class RunConfig:
     log_every: int = 10
     image_every: int = 200  # tensorboard heatmap images; 0: never
     checkpoint_every: int = 200
-    eval_every: int = 0  # open-loop metrics (eval.offline) on data.eval_demos every N steps and at the last; 0: never
+    eval_every: int = 0  # open-loop metrics (eval.open_loop) on data.eval_demos every N steps and at the last; 0: never
     device: str = "auto"  # auto: cuda (the rank's local GPU) when available, else cpu
 
 

@@ -1,4 +1,4 @@
-"""The open-loop metrics (``eval.offline``) a run computes on held-out demos every ``run.eval_every`` steps."""
+"""The open-loop metrics (``eval.open_loop``) a run computes on held-out demos every ``run.eval_every`` steps."""
 from __future__ import annotations
 
 import logging
@@ -26,7 +26,7 @@ def offline_evaluator(policy: nn.Module, cameras: list[str], config: Any, ctx: D
     run, data = config.run, config.data
     if not run.eval_every or not ctx.is_main:
         return None
-    from eval.offline import load_eval_episodes, offline_metrics, scalar_metrics
+    from eval.open_loop import load_eval_episodes, offline_metrics, scalar_metrics
 
     episodes = load_eval_episodes(data.eval_demos, data.tasks, data.eval_episodes, cameras)
     log.info("open-loop metrics every %d steps on %d held-out episodes of %s", run.eval_every, len(episodes),

@@ -13,6 +13,7 @@ import sys
 from dataclasses import dataclass, field
 
 import torch
+from tensordict import TensorDict
 from torch import nn
 
 from sam2act_ms.geometry import project_to_views
@@ -49,13 +50,13 @@ class PolicyLoss(nn.Module):
         super().__init__()
         self.policy = policy
 
-    def forward(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, dict[str, float]]:
+    def forward(self, batch: TensorDict) -> tuple[torch.Tensor, dict[str, float]]:
         return self.policy.compute_loss(batch)
 
 
-def heatmap_image(policy: SAM2ActPolicy, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+def heatmap_image(policy: SAM2ActPolicy, batch: TensorDict) -> torch.Tensor:
     """The first sample's coarse views with the predicted heatmap (red) and the target pixel (green)."""
-    one = {k: v[:1] for k, v in batch.items()}
+    one = batch[:1]
     was_training = policy.training
     policy.eval()
     with torch.no_grad():

@@ -15,6 +15,7 @@ import sys
 from dataclasses import dataclass, field
 
 import torch
+from tensordict import TensorDict
 
 from sam2act_ms.geometry import project_to_views
 from sam2act_ms.models.sam2act_plus import SAM2ActPlus, build_sam2act_plus, load_plus_config
@@ -80,15 +81,15 @@ def window_length(cfg: Stage2Config, plus: SAM2ActPlus) -> int:
     return min(lengths.values())
 
 
-def memory_heatmap_image(plus: SAM2ActPlus, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+def memory_heatmap_image(plus: SAM2ActPlus, batch: TensorDict) -> torch.Tensor:
     """The first window's last step: coarse views with the memory-conditioned heatmap and the target pixel."""
-    one = {k: v[:1] for k, v in batch.items()}
+    one = batch[:1]
     was_training = plus.training
     plus.eval()
     with torch.no_grad():
         plus.bank.clear()
-        for t in range(one["points"].shape[1]):
-            step = {k: v[:, t] for k, v in one.items()}
+        for t in range(one.batch_size[1]):
+            step = one[:, t]
             out = plus.forward_coarse(step)
         plus.bank.clear()
         images, _ = plus.policy.render_coarse(step)

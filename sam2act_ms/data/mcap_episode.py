@@ -41,7 +41,7 @@ from mcap.writer import CompressionType, Writer
 from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
 from mcap_protobuf.schema import register_schema
 
-from sam2act_ms.data.episode_file import Episode
+from sam2act_ms.data.episode import Episode
 from sam2act_ms.utils.io import atomic_path
 
 JPEG_QUALITY = 90

@@ -39,7 +39,8 @@ from torchrl.data import TensorDictReplayBuffer, TensorStorage
 from torchrl.data.replay_buffers.samplers import Sampler, SliceSampler
 from tqdm import tqdm
 
-from sam2act_ms.data.episode_file import EPISODES_DIRNAME, CorruptEpisodeError, Episode, load_episode, map_nested
+from sam2act_ms.data.episode import Episode, map_nested
+from sam2act_ms.data.episode_file import EPISODES_DIRNAME, CorruptEpisodeError, load_episode
 from sam2act_ms.utils.io import write_json_atomic
 
 log = logging.getLogger(__name__)

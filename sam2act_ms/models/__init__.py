@@ -5,8 +5,9 @@ from .config import (EncoderConfig, HeadsConfig, LanguageConfig, LossConfig, MVT
 from .heads import ActionHeads, ActionLogits
 from .language import InstructionEmbeddings, build_text_encoder
 from .mvt import BranchFeatures, MVTBranch
-from .policy import (CoarseOutput, KeyframePrediction, SAM2ActPolicy, Scene, build_policy, gripper_open_from_fingers,
-                     heatmap_cross_entropy, make_proprio, parameter_counts)
+from .inputs import augment_scene, gripper_open_from_fingers, make_proprio, model_inputs
+from .policy import (CoarseOutput, KeyframePrediction, SAM2ActPolicy, Scene, build_policy, heatmap_cross_entropy,
+                     parameter_counts)
 from .rotation import bins_to_quaternion, quaternion_to_bins
 from .sam2_encoder import HIERA_PRESETS, LoRAQKV, SAM2Encoder, build_encoder, load_sam2_checkpoint
 
@@ -15,6 +16,7 @@ __all__ = [
     "ProprioConfig", "LossConfig", "load_model_config", "model_config_from_dict",
     "SAM2ActPolicy", "build_policy", "CoarseOutput", "KeyframePrediction", "Scene", "BranchFeatures", "MVTBranch",
     "ActionHeads", "ActionLogits", "heatmap_cross_entropy", "make_proprio", "gripper_open_from_fingers", "parameter_counts",
+    "model_inputs", "augment_scene",
     "SAM2Encoder", "LoRAQKV", "HIERA_PRESETS", "build_encoder", "load_sam2_checkpoint",
     "InstructionEmbeddings", "build_text_encoder", "quaternion_to_bins", "bins_to_quaternion",
 ]

@@ -29,15 +29,17 @@ from typing import Any, Callable, Iterator, Mapping
 import torch
 import torch.nn as nn
 import torch.nn.functional as F
+from tensordict import TensorDict
 from torch import Tensor
 
 from sam2act_ms.geometry import (CubeNormalizer, HeatmapTo3D, OrthoRenderer, SceneBounds, crop_to_bounds,
-                                 fuse_cameras, gaussian_heatmaps, project_to_views, zoom_in, zoom_out)
+                                 gaussian_heatmaps, project_to_views, zoom_in, zoom_out)
 
 from sam2act_ms.utils.cli import InputError
 
 from .checkpoint import load_checkpoint
-from .config import ProprioConfig, SAM2ActConfig, model_config_from_dict
+from .config import SAM2ActConfig, model_config_from_dict
+from .inputs import model_inputs
 from .language import InstructionEmbeddings
 from .mvt import BranchFeatures, MVTBranch
 from .rotation import bins_to_quaternion, quaternion_to_bins
@@ -47,7 +49,6 @@ log = logging.getLogger(__name__)
 
 INPUT_KEYS = ("points", "rgb", "valid", "proprio", "lang_tokens", "lang_mask")
 TARGET_KEYS = ("target_pos", "target_quat", "gripper_open", "ignore_collision")
-MAX_FINGER_JOINT = 0.04  # m, Panda finger joint range [0, 0.04]
 
 
 @dataclass
@@ -104,28 +105,6 @@ def heatmap_cross_entropy(logits: Tensor, target: Tensor) -> Tensor:
     target = target.flatten(2)
     log_probs = F.log_softmax(logits.float().flatten(2), dim=-1)
     return (torch.xlogy(target, target) - target * log_probs).sum(-1).mean()
-
-
-def gripper_open_from_fingers(fingers: Tensor, threshold: float = 0.035) -> Tensor:
-    """fingers (B, 2) Panda finger joints in m -> (B,) bool: open when both exceed ``threshold``.
-
-    A fully open Panda gripper sits at 0.04 per finger; one closed on an object, or on nothing, is well below 0.035.
-    This is RLBench's "open amount above 0.9" read off the joints, with room for ManiSkill's PD settling error.
-    """
-    return (fingers > threshold).all(dim=-1)
-
-
-def make_proprio(fingers: Tensor, keyframe_index: int | Tensor, cfg: ProprioConfig) -> Tensor:
-    """fingers (B, 2) finger joints (m), keyframe index t -> proprio (B, 4):
-    gripper_open, finger 1, finger 2 (clipped to [0, 0.04]), time (1 - t / (T - 1)) * 2 - 1 (T = episode_length)."""
-    fingers = fingers.float()
-    t = torch.as_tensor(keyframe_index, dtype=torch.float32, device=fingers.device).clamp(0, cfg.episode_length - 1)
-    time = (1.0 - t / (cfg.episode_length - 1)) * 2.0 - 1.0
-    return torch.cat([
-        gripper_open_from_fingers(fingers, cfg.open_threshold).float()[:, None],
-        fingers.clamp(0.0, MAX_FINGER_JOINT),
-        time.expand(fingers.shape[0]).reshape(-1, 1),
-    ], dim=1)
 
 
 @contextlib.contextmanager
@@ -331,16 +310,10 @@ class SAM2ActPolicy(KeyframeActor, nn.Module):
         policy.load_state_dict(state["model"])
         return policy
 
-    def batch_from_obs(self, obs: Mapping[str, Any], instruction: str, device: torch.device) -> dict[str, Tensor]:
-        """The model-input part of a batch from a ManiSkill observation at the current keyframe index."""
-        points, rgb, valid = fuse_cameras(obs, self.cfg.render.cameras)
-        qpos = torch.as_tensor(obs["agent"]["qpos"])
-        proprio = make_proprio(qpos[..., 7:9], self.keyframe_index, self.cfg.proprio)
-        lang_tokens, lang_mask = self.instructions([instruction])
-        b = points.shape[0]
-        return {"points": points.to(device), "rgb": rgb.to(device), "valid": valid.to(device),
-                "proprio": proprio.to(device), "lang_tokens": lang_tokens.to(device).expand(b, -1, -1),
-                "lang_mask": lang_mask.to(device).expand(b, -1)}
+    def batch_from_obs(self, obs: Mapping[str, Any], instruction: str, device: torch.device) -> TensorDict:
+        """The model-input part of a batch from a ManiSkill observation at the current keyframe index
+        (``inputs.model_inputs``, as training builds it from the replay)."""
+        return model_inputs(obs, self.keyframe_index, [instruction], self.cfg, self.instructions).to(device)
 
 
 def _check_batch(batch: Mapping[str, Tensor], keys: tuple[str, ...]) -> None:

@@ -13,8 +13,8 @@ windows of consecutive keyframes, unrolled in order with gradients through the m
 heatmap cross-entropy only: the fine branch is not run. At inference the bank lives across the keyframe steps of an
 episode (``reset()`` clears it) and rotation / gripper / collision come from the stage-1 fine branch.
 
-Window batch: every tensor of the policy's training batch with a window axis after the batch axis, e.g.
-``points (B, T, N, 3)``, ``proprio (B, T, 4)``, ``lang_tokens (B, T, L, D_text)``, ``target_pos (B, T, 3)``.
+Window batch: the policy's training batch as a TensorDict of batch size (B, T), a window axis after the batch
+axis, e.g. ``points (B, T, N, 3)``, ``proprio (B, T, 4)``, ``lang_tokens (B, T, L, D_text)``, ``target_pos (B, T, 3)``.
 """
 from __future__ import annotations
 
@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any, Iterator, Mapping
 
 import torch
+from tensordict import TensorDictBase
 from torch import Tensor, nn
 
 from sam2act_ms.utils.cli import InputError
@@ -100,18 +101,22 @@ class SAM2ActPlus(KeyframeActor, nn.Module):
         """The parameters ``freeze_for_stage2`` leaves trainable (what the stage-2 optimizer gets)."""
         return (p for p in self.parameters() if p.requires_grad)
 
-    def forward_window(self, window_batch: Mapping[str, Tensor]) -> tuple[Tensor, dict[str, float]]:
-        """Unroll a window of T consecutive keyframes (every tensor (B, T, ...)) in order from an empty bank.
+    def forward_window(self, window_batch: TensorDictBase) -> tuple[Tensor, dict[str, float]]:
+        """Unroll a window of T consecutive keyframes (a TensorDict of batch size (B, T)) in order from an empty bank.
 
         -> loss (the coarse-heatmap CE averaged over the T steps), metrics (floats: ``loss``,
         ``coarse_heatmap_first`` / ``coarse_heatmap_last`` of the first and last step).
         """
-        steps = _window_length(window_batch)
+        if not isinstance(window_batch, TensorDictBase) or window_batch.batch_dims != 2:
+            size = tuple(window_batch.batch_size) if isinstance(window_batch, TensorDictBase) else None
+            raise ValueError(f"the window batch must be a TensorDict of batch size (B, T), got "
+                             f"{type(window_batch).__name__} of batch size {size}")
+        steps = window_batch.batch_size[1]
         self.bank.clear()
         try:
             losses = []
             for t in range(steps):
-                step = {key: value[:, t] for key, value in window_batch.items()}
+                step = window_batch[:, t]
                 out = self.forward_coarse(step)
                 losses.append(self.policy.coarse_heatmap_loss(out.heatmap_logits, step))
         finally:
@@ -139,14 +144,6 @@ class SAM2ActPlus(KeyframeActor, nn.Module):
         plus = build_sam2act_plus(plus_config_from_dict(state["model_config"]))
         plus.load_state_dict(state["model"])
         return plus
-
-
-def _window_length(window_batch: Mapping[str, Tensor]) -> int:
-    shapes = {key: tuple(value.shape) for key, value in window_batch.items()}
-    lengths = {shape[1] for shape in shapes.values() if len(shape) >= 2}
-    if len(lengths) != 1 or any(len(shape) < 2 for shape in shapes.values()):
-        raise ValueError(f"window batch tensors must all be (B, T, ...) with the same T, got {shapes}")
-    return lengths.pop()
 
 
 def build_sam2act_plus(cfg: SAM2ActPlusConfig) -> SAM2ActPlus:

@@ -18,7 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 import tasks
-from sam2act_ms.data.episode_file import Keyframes
+from sam2act_ms.data.episode import Keyframes
 from sam2act_ms.utils.io import write_json_atomic
 from tasks.base import balanced_variation
 from tasks.recording.recorder import DemoRecorder

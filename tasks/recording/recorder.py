@@ -8,7 +8,7 @@ import gymnasium
 import numpy as np
 import torch
 
-from sam2act_ms.data.episode_file import Trajectory, stack_nested
+from sam2act_ms.data.episode import Trajectory, stack_nested
 
 SUPPORTED_CONTROL_MODES = ("pd_joint_pos",)
 FINGER_OPEN_THRESHOLD = 0.04

@@ -7,7 +7,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from sam2act_ms.data.episode_file import NestedArrays, Trajectory, map_nested, stack_nested
+from sam2act_ms.data.episode import NestedArrays, Trajectory, map_nested, stack_nested
 
 STATE_ATOL = 1e-5
 

@@ -1,0 +1,311 @@
+"""Open-loop (teacher-forced) metrics: a policy fed the recorded keyframe-chain observations of held-out demos,
+each step scored against the next keyframe. ``python -m eval.offline`` is the command that writes them as a report.
+
+For every episode the policy is reset and fed the recorded observations of the episode's keyframe chain (state 0,
+k_0, ..., k_{K-2}; ``sam2act_ms.data.replay``), each labelled with the next keyframe k_0, ..., k_{K-1}. The policy
+never acts, so every step sees the demo's own observation (teacher forcing); SAM2Act+ keeps its memory along the
+chain as it does in closed loop. Per task (``overall``) and per keyframe index (the position in the chain):
+
+- ``coarse_cm`` / ``fine_cm``: distance of the coarse branch's point / the predicted position (the fine branch's
+  point) to the label position, in cm: mean, median and the share within 1, 2 and 5 cm;
+- ``rotation_deg``: the angle between the predicted and the label quaternion (sign-invariant): mean, median;
+- ``gripper_acc`` / ``collision_acc``: the share of steps whose gripper-open / ignore-collision flag matches;
+- ``memory_decision`` (per task, and per keyframe index): at the first keyframe of each episode marked
+  ``keyframes.memory_decision`` (its target depends on the variation and it comes after the cue; the later ones
+  are predicted from observations that already show where the arm went, which teacher forcing would hand even a
+  memoryless policy) the decision is correct when the predicted
+  position is nearer the label than any other variation's version of it, ``label + anchors[j] - anchors[v]``
+  (``meta["variation_anchors"]``, v = ``meta["variation"]``); reported with its count and the chance level 1/V.
+  Episodes without these fields (demos made before they were recorded) are skipped, with the reason.
+
+``offline_metrics(policy, episodes)`` computes the result dict (the trainer calls it every ``run.eval_every``
+steps on ``data.eval_demos``); ``scalar_metrics`` flattens it to ``<task>/<metric>`` scalars.
+"""
+from __future__ import annotations
+
+import dataclasses
+from collections import defaultdict
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from sam2act_ms.data.episode import Episode, map_nested
+from sam2act_ms.data.episode_file import EPISODES_DIRNAME, iter_episodes
+from sam2act_ms.data.replay import OBS_CAMERA_KEYS, plan_episode
+from sam2act_ms.utils.cli import MissingInputError
+
+THRESHOLDS_CM = (1, 2, 5)
+
+
+# --------------------------------------------------------------------------------------------------- episodes
+def chain_frames(episode: Episode) -> np.ndarray:
+    """(K,) the states whose observations are fed: state 0 and every keyframe but the last (the replay's chain,
+    ``sam2act_ms.data.replay.plan_episode``)."""
+    return plan_episode(episode, int(episode.meta.get("obs_every", 1)))[0]
+
+
+def trim_to_chain(episode: Episode, cameras: Sequence[str] | None = None) -> Episode:
+    """A copy of ``episode`` whose observations are only the chain's (and only ``cameras``, agent qpos and the
+    camera keys the policy reads, when ``cameras`` is given): what ``offline_metrics`` needs, a fraction of the
+    memory of all rendered states."""
+    chain = chain_frames(episode)
+    rows = np.searchsorted(episode.frame_index, chain)
+    rendered = rows < len(episode.frame_index)
+    rendered[rendered] = episode.frame_index[rows[rendered]] == chain[rendered]
+    if not rendered.all():
+        raise ValueError(f"{episode.trajectory.env_id} seed {episode.seed}: chain states {chain[~rendered].tolist()} "
+                         "were not rendered")
+    obs = episode.observations
+    if cameras is not None:
+        missing = [c for c in cameras if c not in obs.get("sensor_data", {})]
+        if missing:
+            raise KeyError(f"{episode.trajectory.env_id} seed {episode.seed}: cameras {missing} were not recorded; "
+                           f"the demos have {sorted(obs.get('sensor_data', {}))}")
+        tree: dict = {"agent": {"qpos": obs["agent"]["qpos"]}}
+        for group, keys in OBS_CAMERA_KEYS.items():
+            tree[group] = {cam: {k: obs[group][cam][k] for k in keys} for cam in cameras}
+        obs = tree
+    return dataclasses.replace(episode, frame_index=chain, observations=map_nested(obs, lambda x: x[rows]))
+
+
+def load_eval_episodes(root: str | Path, tasks: Sequence[str], max_episodes: int | None = None,
+                       cameras: Sequence[str] | None = None, progress: bool = False) -> list[Episode]:
+    """The committed successful episodes of every task under ``root`` (``<root>/<task>/episodes``), the first
+    ``max_episodes`` per task by seed, trimmed to their chains (``trim_to_chain``). A task without episodes raises
+    MissingInputError (a FileNotFoundError)."""
+    root = Path(root)
+    episodes: list[Episode] = []
+    for task in tasks:
+        folder = root / task / EPISODES_DIRNAME
+        if not folder.is_dir():
+            raise MissingInputError(f"{folder} does not exist; generate held-out demos with `python -m tasks.generate "
+                                    f"--task {task} --seed-start 1000000 --out {root}`")
+        found = 0
+        for episode in tqdm(iter_episodes(root / task), desc=f"load {task}", unit="episode", disable=not progress,
+                            total=max_episodes):
+            episodes.append(trim_to_chain(episode, cameras))
+            found += 1
+            if max_episodes is not None and found >= max_episodes:
+                break
+        if not found:
+            raise MissingInputError(f"{folder} holds no committed successful episode")
+    return episodes
+
+
+def batched_observation(obs: Mapping[str, Any], device: torch.device | str = "cpu") -> dict:
+    """A stored observation (``Episode.observation(t)``, leaves without a batch dim) -> torch tensors with batch
+    dim 1, as ``env.get_obs()`` of a ManiSkill env with one sub-env returns them."""
+    return map_nested(dict(obs), lambda x: torch.as_tensor(np.asarray(x), device=device)[None])
+
+
+# --------------------------------------------------------------------------------------------------- metrics
+@dataclasses.dataclass
+class StepResult:
+    """One teacher-forced step: the observation at chain position ``index``, labelled with keyframe ``index``."""
+
+    index: int
+    coarse_cm: float  # nan when the policy does not report its coarse point
+    fine_cm: float
+    rotation_deg: float
+    gripper_ok: bool
+    collision_ok: bool
+    memory_correct: bool | None  # None: not a memory-decision keyframe, or the episode lacks the fields
+
+
+def rotation_error_deg(q_pred: np.ndarray, q_label: np.ndarray) -> float:
+    """The angle (degrees) of the rotation between two quaternions; q and -q are the same rotation."""
+    a = np.asarray(q_pred, np.float64)
+    b = np.asarray(q_label, np.float64)
+    dot = abs(float(a @ b)) / max(float(np.linalg.norm(a) * np.linalg.norm(b)), 1e-12)
+    return float(np.degrees(2.0 * np.arccos(min(dot, 1.0))))
+
+
+NO_DECISION = "no keyframe is marked memory_decision"  # a task without a memory decision (e.g. The Colosseum's)
+
+
+def memory_fields(episode: Episode) -> tuple[np.ndarray, np.ndarray, int] | str:
+    """-> (memory_decision (K,) bool, variation anchors (V, 3), variation), or the reason the episode has none."""
+    flags = getattr(episode.keyframes, "memory_decision", None)
+    anchors = episode.meta.get("variation_anchors")
+    variation = episode.meta.get("variation")
+    if flags is None:
+        return "keyframes.memory_decision is missing"
+    if not np.any(flags):
+        return NO_DECISION
+    if anchors is None:
+        return "meta variation_anchors is missing"
+    flags = np.asarray(flags, dtype=bool)
+    anchors = np.asarray(anchors, dtype=np.float64)
+    if flags.shape != (len(episode.keyframes),):
+        return f"keyframes.memory_decision has shape {flags.shape}, expected ({len(episode.keyframes)},)"
+    if anchors.ndim != 2 or anchors.shape[1] != 3 or len(anchors) < 2:
+        return f"meta variation_anchors has shape {anchors.shape}, expected (V >= 2, 3)"
+    if variation is None or not 0 <= int(variation) < len(anchors):
+        return f"meta variation {variation!r} is not an index into the {len(anchors)} variation anchors"
+    return flags, anchors, int(variation)
+
+
+def memory_decision_correct(prediction: np.ndarray, label: np.ndarray, anchors: np.ndarray, variation: int) -> bool:
+    """Whether ``prediction`` (3,) is strictly nearer ``label`` (3,) than any other variation's version of it,
+    ``label + anchors[j] - anchors[variation]``."""
+    versions = label[None] + anchors - anchors[variation]
+    distances = np.linalg.norm(versions - prediction[None], axis=-1)
+    others = np.delete(distances, variation)
+    return bool(distances[variation] < others.min())
+
+
+def _predict(policy: Any, obs: dict, instruction: str) -> tuple[np.ndarray, np.ndarray, bool, bool, np.ndarray]:
+    """-> fine position (3,), quaternion (4,), gripper open, ignore collision, coarse position (3,) (nan when the
+    policy has no ``predict_keyframe``)."""
+    if hasattr(policy, "predict_keyframe"):
+        p = policy.predict_keyframe(obs, instruction)
+        position, quaternion, gripper, collision, coarse = (p.position, p.quaternion, p.gripper_open,
+                                                             p.ignore_collision, p.coarse_position)
+    else:
+        position, quaternion, gripper, collision = policy.predict(obs, instruction)
+        coarse = None
+
+    def vector(x: Any) -> np.ndarray:
+        return torch.as_tensor(x)[0].detach().double().cpu().numpy()
+
+    coarse_xyz = vector(coarse) if coarse is not None else np.full(3, np.nan)
+    return (vector(position), vector(quaternion), bool(torch.as_tensor(gripper)[0]),
+            bool(torch.as_tensor(collision)[0]), coarse_xyz)
+
+
+def episode_steps(policy: Any, episode: Episode, device: torch.device | str = "cpu") -> list[StepResult]:
+    """``policy.reset()``, then one ``predict`` per chain observation, in order -> the step results."""
+    instruction = episode.meta.get("instruction")
+    if not instruction:
+        raise ValueError(f"{episode.trajectory.env_id} seed {episode.seed}: the episode records no instruction")
+    kf = episode.keyframes
+    memory = memory_fields(episode)
+    policy.reset()
+    steps = []
+    for i, t in enumerate(chain_frames(episode)):
+        k = episode.next_keyframe(int(t))
+        assert k == i, (k, i)  # the chain's i-th observation is labelled with keyframe i
+        position, quaternion, gripper, collision, coarse = _predict(
+            policy, batched_observation(episode.observation(int(t)), device), instruction)
+        label = np.asarray(kf.tcp_pose[k], np.float64)
+        correct = None
+        if not isinstance(memory, str) and memory[0].any() and k == int(np.argmax(memory[0])):
+            correct = memory_decision_correct(position, label[:3], memory[1], memory[2])
+        steps.append(StepResult(
+            index=i, coarse_cm=float(np.linalg.norm(coarse - label[:3]) * 100),
+            fine_cm=float(np.linalg.norm(position - label[:3]) * 100),
+            rotation_deg=rotation_error_deg(quaternion, label[3:]),
+            gripper_ok=gripper == bool(kf.gripper_open[k]), collision_ok=collision == bool(kf.ignore_collision[k]),
+            memory_correct=correct))
+    return steps
+
+
+def _round(x: float) -> float:
+    return round(float(x), 4)
+
+
+def _distance_stats(values_cm: Sequence[float]) -> dict | None:
+    a = np.asarray(values_cm, np.float64)
+    if a.size == 0 or np.isnan(a).any():
+        return None
+    return {"mean": _round(a.mean()), "median": _round(np.median(a)),
+            **{f"within_{c}cm": _round((a <= c).mean()) for c in THRESHOLDS_CM}}
+
+
+def summarize_steps(steps: Sequence[StepResult]) -> dict:
+    """Aggregate of some step results: count, coarse_cm / fine_cm / rotation_deg stats, gripper / collision
+    accuracy, and the memory-decision accuracy over those steps that are memory decisions (None if none)."""
+    rotation = np.asarray([s.rotation_deg for s in steps], np.float64)
+    rotation_stats = {"mean": _round(rotation.mean()), "median": _round(np.median(rotation))} if len(steps) else None
+    decisions = [s.memory_correct for s in steps if s.memory_correct is not None]
+    return {
+        "count": len(steps),
+        "coarse_cm": _distance_stats([s.coarse_cm for s in steps]),
+        "fine_cm": _distance_stats([s.fine_cm for s in steps]),
+        "rotation_deg": rotation_stats,
+        "gripper_acc": _round(np.mean([s.gripper_ok for s in steps])) if steps else None,
+        "collision_acc": _round(np.mean([s.collision_ok for s in steps])) if steps else None,
+        "memory_decision": ({"accuracy": _round(np.mean(decisions)), "count": len(decisions)} if decisions
+                            else None),
+    }
+
+
+def _memory_summary(episodes: Sequence[Episode], steps: Sequence[list[StepResult]]) -> dict:
+    usable, reasons, chance = 0, defaultdict(list), []
+    for episode, episode_steps_ in zip(episodes, steps):
+        fields = memory_fields(episode)
+        if fields == NO_DECISION:
+            continue
+        if isinstance(fields, str):
+            reasons[fields].append(episode.seed)
+            continue
+        usable += 1
+        chance += [1.0 / len(fields[1])] * sum(s.memory_correct is not None for s in episode_steps_)
+    decisions = [s.memory_correct for ep in steps for s in ep if s.memory_correct is not None]
+    skipped = sum(len(v) for v in reasons.values())
+    reason = None
+    if reasons:
+        reason = (f"{skipped} of {len(episodes)} episodes skipped: "
+                  + "; ".join(f"{why} (seeds {seeds})" for why, seeds in reasons.items())
+                  + " -- demos made before these fields were recorded; regenerate them with tasks.generate")
+    elif not decisions:
+        reason = NO_DECISION
+    return {"accuracy": _round(np.mean(decisions)) if decisions else None, "correct": int(sum(decisions)),
+            "count": len(decisions), "chance": _round(np.mean(chance)) if chance else None,
+            "episodes": usable, "skipped_episodes": skipped, "reason": reason}
+
+
+def offline_metrics(policy: Any, episodes: Iterable[Episode], device: torch.device | str | None = None,
+                    progress: bool = False) -> dict:
+    """Teacher-forced metrics of ``policy`` (anything with ``reset()`` and ``predict(obs, instruction)``, ideally
+    ``predict_keyframe``) on ``episodes`` (run in the given order, each from ``reset()``) -> ``{"tasks": {task:
+    {"episodes", "seeds", "overall", "per_keyframe", "memory_decision"}}}``; see the module docstring. The policy is
+    left reset."""
+    if device is None:
+        params = getattr(policy, "parameters", None)
+        device = next(params()).device if callable(params) else torch.device("cpu")
+    episodes = list(episodes)
+    by_task: dict[str, list[tuple[Episode, list[StepResult]]]] = defaultdict(list)
+    for episode in tqdm(episodes, desc="offline", unit="episode", disable=not progress):
+        by_task[episode.trajectory.env_id].append((episode, episode_steps(policy, episode, device)))
+    policy.reset()
+    results: dict[str, dict] = {}
+    for task, runs in by_task.items():
+        task_episodes, steps = [e for e, _ in runs], [s for _, s in runs]
+        flat = [s for ep in steps for s in ep]
+        length = max(len(ep) for ep in steps)
+        per_keyframe = [{"index": i, **summarize_steps([s for s in flat if s.index == i])} for i in range(length)]
+        overall = summarize_steps(flat)
+        del overall["memory_decision"]  # the task-level block below has the count, chance and reasons
+        results[task] = {"episodes": len(task_episodes), "seeds": [e.seed for e in task_episodes],
+                         "overall": overall, "per_keyframe": per_keyframe,
+                         "memory_decision": _memory_summary(task_episodes, steps)}
+    return {"tasks": results}
+
+
+def scalar_metrics(result: Mapping[str, Any]) -> dict[str, float]:
+    """``offline_metrics``'s result -> flat ``<task>/<metric>`` scalars (what the trainer logs under ``eval/``):
+    fine_cm_mean, fine_cm_median, within_1cm / within_2cm / within_5cm (fine), coarse_cm_median, coarse_within_2cm,
+    rotation_deg_median, gripper_acc, collision_acc, memory_decision (when measured)."""
+    out: dict[str, float] = {}
+    for task, r in result["tasks"].items():
+        o = r["overall"]
+        values: dict[str, float | None] = {"gripper_acc": o["gripper_acc"], "collision_acc": o["collision_acc"],
+                                           "memory_decision": r["memory_decision"]["accuracy"]}
+        if o["fine_cm"]:
+            values.update(fine_cm_mean=o["fine_cm"]["mean"], fine_cm_median=o["fine_cm"]["median"],
+                          **{f"within_{c}cm": o["fine_cm"][f"within_{c}cm"] for c in THRESHOLDS_CM})
+        if o["coarse_cm"]:
+            values.update(coarse_cm_median=o["coarse_cm"]["median"], coarse_within_2cm=o["coarse_cm"]["within_2cm"])
+        if o["rotation_deg"]:
+            values["rotation_deg_median"] = o["rotation_deg"]["median"]
+        out.update({f"{task}/{k}": float(v) for k, v in values.items() if v is not None})
+    return out
+
+
+__all__ = ["NO_DECISION", "THRESHOLDS_CM", "StepResult", "batched_observation", "chain_frames", "episode_steps",
+           "load_eval_episodes", "memory_decision_correct", "memory_fields", "offline_metrics", "rotation_error_deg",
+           "scalar_metrics", "summarize_steps", "trim_to_chain"]
