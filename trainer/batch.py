@@ -52,9 +52,10 @@ def window_batch(sample: TensorDictBase, num_windows: int, instructions: Sequenc
                  embeddings: InstructionEmbeddings, cfg: SAM2ActConfig, augment: AugmentConfig,
                  generator: torch.Generator | None, device: torch.device) -> TensorDict:
     """A flat window sample (W * T,) -> the ``SAM2ActPlus.forward_window`` batch, a TensorDict (W, T)."""
-    group = sample.shape[0] // num_windows if augment.per_window else 1
-    return model_batch(sample, instructions, embeddings, cfg, augment, generator, device, group).unflatten(
-        0, (num_windows, -1))
+    window = sample.shape[0] // num_windows
+    flat = model_batch(sample, instructions, embeddings, cfg, augment, generator, device,
+                       window if augment.per_window else 1)
+    return flat.unflatten(0, (num_windows, window))  # explicit sizes: TensorDict.unflatten keeps a -1 as is
 
 
 __all__ = ["model_batch", "open_replay", "window_batch"]

@@ -19,6 +19,7 @@ from sam2act_ms.utils.config import to_dict
 from sam2act_ms.utils.io import atomic_path
 from trainer.config import compare_configs
 from trainer.distributed import Dist, all_ranks, rank_generators
+from trainer.optim import restore_optimizer
 
 log = logging.getLogger(__name__)
 
@@ -101,8 +102,7 @@ def resume(stage: str, config: Any, model: nn.Module, optimizer: torch.optim.Opt
         raise InputError(f"{path} was trained on other demos than {replay.path} now holds (replay digest "
                          f"{saved_digest} -> {replay.record['digest']}); use a new run.dir")
     model.load_state_dict(state["model"])
-    optimizer.load_state_dict(state["optimizer"])
-    scheduler.load_state_dict(state["scheduler"])
+    restore_optimizer(optimizer, scheduler, state["optimizer"], state["scheduler"], state["step"])
     if len(state["rng"]) == ctx.world_size:
         restore_rng(state["rng"][ctx.rank], generators)
     else:

@@ -1,5 +1,5 @@
-"""Typed configs: nested dataclasses filled from YAML (``base:`` inheritance and dotted overrides through OmegaConf)
-with strict key checking.
+"""Typed configs: nested dataclasses as OmegaConf structured configs, filled from YAML (``base:`` inheritance and
+dotted overrides through OmegaConf) with strict key and type checking.
 
 Every pipeline has a dataclass config; YAML files in ``configs/`` fill it. Unknown keys are errors that
 name the key and list the allowed ones, so a typo never silently falls back to a default, and every value is
@@ -22,81 +22,99 @@ T = TypeVar("T")
 
 
 def from_dict(cls: type[T], data: dict[str, Any] | None, path: str = "") -> T:
-    """Build dataclass ``cls`` from a (nested) dict, rejecting unknown keys."""
-    data = dict(data or {})
-    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    unknown = sorted(set(data) - set(fields))
-    if unknown:
-        where = path or cls.__name__
-        raise InputError(f"unknown config key(s) {unknown} in {where}; allowed: {sorted(fields)}")
-    hints = typing.get_type_hints(cls)
-    kwargs: dict[str, Any] = {}
-    for name, value in data.items():
-        kwargs[name] = _coerce(hints[name], value, f"{path}.{name}" if path else name)
-    return cls(**kwargs)
+    """Build dataclass ``cls`` from a (nested) dict: ``data`` merged over ``cls``'s OmegaConf structured config,
+    which rejects unknown keys and values of the wrong type; OmegaConf's errors become one-line ``InputError``s that
+    name the key, the value and what it needs (unknown keys: the allowed ones)."""
+    from omegaconf import OmegaConf
+    from omegaconf.errors import ConfigKeyError, MissingMandatoryValue, OmegaConfBaseException
+
+    where = path or cls.__name__
+    try:
+        built = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(cls), data or {}))
+    except ConfigKeyError as e:
+        parent, _, key = (e.full_key or "").rpartition(".")
+        allowed = sorted(f.name for f in dataclasses.fields(e.object_type)) if dataclasses.is_dataclass(
+            e.object_type) else []
+        raise InputError(f"unknown config key(s) [{key!r}] in {_join(where, parent)}; allowed: {allowed}") from None
+    except MissingMandatoryValue as e:
+        raise InputError(f"{_join(where, e.full_key)} is required and has no default") from None
+    except OmegaConfBaseException as e:
+        raise _value_error(cls, data or {}, e.full_key or "", where) from None
+    return _with_tuples(built)
 
 
-def _coerce(tp: Any, value: Any, path: str) -> Any:
-    """``value`` checked against the field type ``tp`` (ints become floats where a float is asked for, lists
-    become tuples); a mismatch is an :class:`InputError` naming the key, the value and the type it needs."""
-    origin = typing.get_origin(tp)
-    if origin in (typing.Union, types.UnionType):
-        options = typing.get_args(tp)
-        if value is None and type(None) in options:
-            return None
-        args = [a for a in options if a is not type(None)]
-        for i, arg in enumerate(args):
-            try:
-                return _coerce(arg, value, path)
-            except InputError:
-                if i == len(args) - 1:
-                    raise
-        return value
-    if dataclasses.is_dataclass(tp):
-        if isinstance(value, tp):
-            return value
-        if isinstance(value, dict):
-            return from_dict(tp, value, path)
-        raise _type_error(path, value, f"a mapping of {tp.__name__} keys")
-    if origin in (tuple, list):
-        if not isinstance(value, (list, tuple)):
-            raise _type_error(path, value, "a list")
-        args = typing.get_args(tp)
-        if origin is tuple and args and args[-1] is not Ellipsis:
-            if len(value) != len(args):
-                raise InputError(f"{path}={value!r}: expected a list of {len(args)} values, got {len(value)}")
-            items = [_coerce(a, v, f"{path}[{i}]") for i, (a, v) in enumerate(zip(args, value))]
-        else:
-            item = args[0] if args else Any
-            items = [_coerce(item, v, f"{path}[{i}]") for i, v in enumerate(value)]
-        return tuple(items) if origin is tuple else items
-    if origin is dict:
-        if not isinstance(value, dict):
-            raise _type_error(path, value, "a mapping")
-        key_tp, value_tp = typing.get_args(tp) or (Any, Any)
-        return {_coerce(key_tp, k, f"{path} key"): _coerce(value_tp, v, f"{path}.{k}") for k, v in value.items()}
-    if tp is float:
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
-            return float(value)
-        raise _type_error(path, value, "a number")
-    if tp is int:
-        if isinstance(value, int) and not isinstance(value, bool):
-            return value
-        raise _type_error(path, value, "an integer")
-    if tp is bool:
-        if isinstance(value, bool):
-            return value
-        raise _type_error(path, value, "true or false")
-    if tp is str:
-        if isinstance(value, str):
-            return value
-        raise _type_error(path, value, "a string (quote it)")
-    return value
+def _join(where: str, key: str) -> str:
+    return f"{where}.{key}" if key else where
 
 
-def _type_error(path: str, value: Any, expected: str) -> InputError:
+def _value_error(cls: type, data: dict[str, Any], full_key: str, where: str) -> InputError:
+    """The error for the value at ``full_key`` (dotted, below ``cls``) that does not fit its field's type."""
+    value: Any = data
+    tp: Any = cls
+    for part in full_key.split("."):
+        value = value.get(part) if isinstance(value, dict) else None
+        tp = _field_type(tp, part)
     shown = "null" if value is None else repr(value)
-    return InputError(f"{path}={shown} ({type(value).__name__}): expected {expected}")
+    return InputError(f"{_join(where, full_key)}={shown} ({type(value).__name__}): expected {_expected(tp)}")
+
+
+def _field_type(tp: Any, name: str) -> Any:
+    tp = _strip_optional(tp)
+    if dataclasses.is_dataclass(tp):
+        return typing.get_type_hints(tp).get(name, Any)
+    if typing.get_origin(tp) is dict:
+        return (typing.get_args(tp) or (Any, Any))[1]
+    return Any
+
+
+def _strip_optional(tp: Any) -> Any:
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        return args[0] if len(args) == 1 else tp
+    return tp
+
+
+def _expected(tp: Any) -> str:
+    optional = typing.get_origin(tp) in (typing.Union, types.UnionType) and type(None) in typing.get_args(tp)
+    base = _strip_optional(tp)
+    origin = typing.get_origin(base)
+    if dataclasses.is_dataclass(base):
+        text = f"a mapping of {base.__name__} keys"
+    elif origin in (tuple, list):
+        text = "a list"
+    elif origin is dict:
+        text = "a mapping"
+    else:
+        text = {int: "an integer", float: "a number", bool: "true or false", str: "a string"}.get(base, str(base))
+    return f"{text} or null" if optional else text
+
+
+def _with_tuples(obj: Any) -> Any:
+    """OmegaConf gives lists for tuple fields: make them tuples again (recursively), as the dataclasses declare."""
+    if not dataclasses.is_dataclass(obj):
+        return obj
+    hints = typing.get_type_hints(type(obj))
+    for f in dataclasses.fields(obj):
+        setattr(obj, f.name, _retuple(hints[f.name], getattr(obj, f.name)))
+    return obj
+
+
+def _retuple(tp: Any, value: Any) -> Any:
+    tp = _strip_optional(tp)
+    if dataclasses.is_dataclass(value):
+        return _with_tuples(value)
+    origin = typing.get_origin(tp)
+    if origin is tuple and isinstance(value, (list, tuple)):
+        args = typing.get_args(tp)
+        items = args[:1] * len(value) if args[-1:] == (Ellipsis,) else args
+        return tuple(_retuple(a, v) for a, v in zip(items, value)) if items else tuple(value)
+    if origin is list and isinstance(value, list):
+        item = (typing.get_args(tp) or (Any,))[0]
+        return [_retuple(item, v) for v in value]
+    if origin is dict and isinstance(value, dict):
+        item = (typing.get_args(tp) or (Any, Any))[1]
+        return {k: _retuple(item, v) for k, v in value.items()}
+    return value
 
 
 def to_dict(cfg: Any) -> dict[str, Any]:

@@ -42,7 +42,7 @@ class CameraPoseRange:
 @dataclass
 class DistractorConfig:
     per_area: int = 2
-    areas: tuple[tuple[float, float, float, float], ...] = ()
+    areas: list[list[float]] = field(default_factory=list)
     """(x_min, x_max, y_min, y_max) boxes on the table top, clear of the task objects and the demonstrator"""
     half_size: Range = (0.015, 0.04)
     """metres: half extents (box), radius (sphere, cylinder, capsule), half height or half length"""
@@ -66,9 +66,6 @@ class TaskPerturbationConfig:
     distractor: DistractorConfig = field(default_factory=DistractorConfig)
     not_applicable: dict[str, str] = field(default_factory=dict)
     """factor -> why it does not apply to this task"""
-
-    def __post_init__(self) -> None:
-        self.distractor.areas = tuple(tuple(float(v) for v in a) for a in self.distractor.areas)
 
     def validate(self) -> None:
         where = f"colosseum config of {self.task}"
