@@ -14,7 +14,7 @@ import numpy as np
 import torch
 
 from sam2act_ms.models.checkpoint import load_policy
-from sam2act_ms.data.replay import KeyframeReplay
+from sam2act_ms.data.replay_buffers import KeyframeReplay
 from sam2act_ms.utils.image import encode_png
 from sam2act_ms.utils.io import write_bytes_atomic
 from trainer.batch import model_batch, window_batch

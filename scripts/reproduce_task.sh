@@ -17,6 +17,7 @@ TEST_EPISODES=${REPRO_TEST_EPISODES:-30}         # measured only: seeds from 100
 STAGE1_STEPS=${REPRO_STAGE1_STEPS:-3000}
 STAGE2_STEPS=${REPRO_STAGE2_STEPS:-1000}
 EVAL_EVERY=${REPRO_EVAL_EVERY:-500}
+STAGE2_AUGMENT=${REPRO_STAGE2_AUGMENT:-false}    # one SE(3) draw per window (PutBlockBack needs it, see README)
 WORKERS=${REPRO_WORKERS:-1}
 
 $PY -m tasks.generate --task "$TASK" --episodes "$TRAIN_EPISODES" --out "$DATA/train" --workers "$WORKERS"
@@ -33,7 +34,8 @@ fi
 $PY -m trainer.stage1 --config configs/train/stage1_cpu.yaml "${COMMON[@]}" "${STAGE1_DATA[@]}" \
     run.dir="$OUT/stage1" run.steps="$STAGE1_STEPS"
 $PY -m trainer.stage2 --config configs/train/stage2_cpu.yaml "${COMMON[@]}" data.replay="$DATA/replay/$TASK" \
-    run.dir="$OUT/stage2" run.steps="$STAGE2_STEPS" init="$OUT/stage1/checkpoints/last.pt"
+    run.dir="$OUT/stage2" run.steps="$STAGE2_STEPS" init="$OUT/stage1/checkpoints/last.pt" \
+    augment.enabled="$STAGE2_AUGMENT" augment.per_window=true
 
 for policy in sam2act:stage1 sam2act_plus:stage2; do
     name=${policy%%:*}

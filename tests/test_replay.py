@@ -9,7 +9,8 @@ import pytest
 import torch
 
 from sam2act_ms.data.episode_file import iter_episodes
-from sam2act_ms.data.replay import RECORD_NAME, KeyframeReplay, build_replay
+from sam2act_ms.data.replay import RECORD_NAME, build_replay
+from sam2act_ms.data.replay_buffers import KeyframeReplay
 
 CAMERAS = ["front", "left_shoulder", "right_shoulder", "wrist"]
 TASKS = ["ReopenDrawer-v1", "PutBlockBack-v1"]

@@ -15,7 +15,7 @@ import torch
 import torch.multiprocessing as mp
 
 import trainer.batch
-from sam2act_ms.data.replay import KeyframeReplay
+from sam2act_ms.data.replay_buffers import KeyframeReplay
 import trainer.stage1 as stage1
 import trainer.stage2 as stage2
 from sam2act_ms.models.checkpoint import load_checkpoint

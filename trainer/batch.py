@@ -8,7 +8,8 @@ from typing import Sequence
 import torch
 from tensordict import TensorDict, TensorDictBase
 
-from sam2act_ms.data.replay import KeyframeReplay, build_replay
+from sam2act_ms.data.replay import build_replay
+from sam2act_ms.data.replay_buffers import KeyframeReplay
 from sam2act_ms.models.config import SAM2ActConfig
 from sam2act_ms.models.language import InstructionEmbeddings
 from sam2act_ms.models.inputs import augment_scene, model_inputs

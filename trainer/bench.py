@@ -31,7 +31,7 @@ def profile(replay_path: str, model_path: str, batch_size: int, repeats: int) ->
     """-> {part: (median wall s, median CPU s)} of one training step at ``batch_size``."""
     import torch
 
-    from sam2act_ms.data.replay import KeyframeReplay
+    from sam2act_ms.data.replay_buffers import KeyframeReplay
     from sam2act_ms.models.config import load_model_config
     from sam2act_ms.models.policy import build_policy
     from trainer.batch import model_batch
