@@ -41,6 +41,8 @@ def markdown_report(report: Mapping[str, Any]) -> str:
         c = report["checkpoint"]
         lines += [f"Checkpoint `{c.get('path')}` ({c.get('stage')}, step {c.get('step')}), demos "
                   f"`{report.get('demos')}`. Distances in cm to the label keyframe, rotation in degrees.", ""]
+    if report.get("memory_cleared_at_decision"):
+        lines += ["Ablation: the memory bank was emptied just before each memory decision.", ""]
     lines += ["| task | episodes | steps | coarse cm median | fine cm mean / median | fine within 1 / 2 / 5 cm | "
               "rotation ° median | gripper acc | memory decision (n, chance) |",
               "|---|---|---|---|---|---|---|---|---|"]
@@ -88,6 +90,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=None, help="at most N episodes per task (default: all)")
     parser.add_argument("--out", default="runs/offline", help="folder for offline.json and offline.md")
     parser.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
+    parser.add_argument("--clear-memory-at-decision", action="store_true",
+                        help="SAM2Act+: empty the memory bank just before each memory decision (an ablation: a "
+                             "decision still right without memory was read off the scene)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
 
@@ -122,10 +127,15 @@ def main(argv: list[str] | None = None) -> int:
     except (KeyError, ValueError, CorruptEpisodeError) as e:
         parser.error(f"--demos {args.demos}: {e.args[0] if isinstance(e, KeyError) else e}")
     torch.manual_seed(0)
-    result = offline_metrics(policy, episodes, device, progress=True)
+    if args.clear_memory_at_decision and not hasattr(policy, "bank"):
+        parser.error(f"--clear-memory-at-decision: {args.checkpoint} is a {info['stage']} checkpoint without a "
+                     "memory; give a stage-2 (SAM2Act+) one")
+    result = offline_metrics(policy, episodes, device, progress=True,
+                             clear_memory_at_decision=args.clear_memory_at_decision)
     report = {"checkpoint": {"path": str(checkpoint.resolve()), "stage": info["stage"], "step": info["step"],
                              "saved_at": info.get("saved_at")},
-              "demos": str(demos.resolve()), "episodes_per_task": args.episodes, **result}
+              "demos": str(demos.resolve()), "episodes_per_task": args.episodes,
+              "memory_cleared_at_decision": args.clear_memory_at_decision, **result}
     out = Path(args.out)
     write_json_atomic(out / "offline.json", report)
     markdown = markdown_report(report)

@@ -176,8 +176,13 @@ def _predict(policy: Any, obs: dict, instruction: str) -> tuple[np.ndarray, np.n
             bool(torch.as_tensor(collision)[0]), coarse_xyz)
 
 
-def episode_steps(policy: Any, episode: Episode, device: torch.device | str = "cpu") -> list[StepResult]:
-    """``policy.reset()``, then one ``predict`` per chain observation, in order -> the step results."""
+def episode_steps(policy: Any, episode: Episode, device: torch.device | str = "cpu",
+                  clear_memory_at_decision: bool = False) -> list[StepResult]:
+    """``policy.reset()``, then one ``predict`` per chain observation, in order -> the step results.
+
+    ``clear_memory_at_decision``: empty the policy's memory bank (SAM2Act+'s ``bank``) just before the memory
+    decision, so the decision is made from the current observation alone. If it is still right, the policy reads the
+    answer off the scene (e.g. an episode it has memorised), not off its memory."""
     instruction = episode.meta.get("instruction")
     if not instruction:
         raise ValueError(f"{episode.trajectory.env_id} seed {episode.seed}: the episode records no instruction")
@@ -188,12 +193,13 @@ def episode_steps(policy: Any, episode: Episode, device: torch.device | str = "c
     for i, t in enumerate(chain_frames(episode)):
         k = episode.next_keyframe(int(t))
         assert k == i, (k, i)  # the chain's i-th observation is labelled with keyframe i
+        decision = not isinstance(memory, str) and memory[0].any() and k == int(np.argmax(memory[0]))
+        if decision and clear_memory_at_decision:
+            policy.bank.clear()
         position, quaternion, gripper, collision, coarse = _predict(
             policy, batched_observation(episode.observation(int(t)), device), instruction)
         label = np.asarray(kf.tcp_pose[k], np.float64)
-        correct = None
-        if not isinstance(memory, str) and memory[0].any() and k == int(np.argmax(memory[0])):
-            correct = memory_decision_correct(position, label[:3], memory[1], memory[2])
+        correct = memory_decision_correct(position, label[:3], memory[1], memory[2]) if decision else None
         steps.append(StepResult(
             index=i, coarse_cm=float(np.linalg.norm(coarse - label[:3]) * 100),
             fine_cm=float(np.linalg.norm(position - label[:3]) * 100),
@@ -259,18 +265,22 @@ def _memory_summary(episodes: Sequence[Episode], steps: Sequence[list[StepResult
 
 
 def offline_metrics(policy: Any, episodes: Iterable[Episode], device: torch.device | str | None = None,
-                    progress: bool = False) -> dict:
+                    progress: bool = False, clear_memory_at_decision: bool = False) -> dict:
     """Teacher-forced metrics of ``policy`` (anything with ``reset()`` and ``predict(obs, instruction)``, ideally
     ``predict_keyframe``) on ``episodes`` (run in the given order, each from ``reset()``) -> ``{"tasks": {task:
     {"episodes", "seeds", "overall", "per_keyframe", "memory_decision"}}}``; see the module docstring. The policy is
-    left reset."""
+    left reset. ``clear_memory_at_decision``: see ``episode_steps`` (the policy must have a memory ``bank``)."""
+    if clear_memory_at_decision and not hasattr(policy, "bank"):
+        raise ValueError(f"clear_memory_at_decision: {type(policy).__name__} has no memory bank to clear "
+                         "(a SAM2Act+ checkpoint has one)")
     if device is None:
         params = getattr(policy, "parameters", None)
         device = next(params()).device if callable(params) else torch.device("cpu")
     episodes = list(episodes)
     by_task: dict[str, list[tuple[Episode, list[StepResult]]]] = defaultdict(list)
     for episode in tqdm(episodes, desc="offline", unit="episode", disable=not progress):
-        by_task[episode.trajectory.env_id].append((episode, episode_steps(policy, episode, device)))
+        by_task[episode.trajectory.env_id].append(
+            (episode, episode_steps(policy, episode, device, clear_memory_at_decision)))
     policy.reset()
     results: dict[str, dict] = {}
     for task, runs in by_task.items():

@@ -78,6 +78,37 @@ class Oracle:
                                   torch.tensor([bool(kf.ignore_collision[k])]), pose[:, :3].clone())
 
 
+class RememberingOracle(Oracle):
+    """The Oracle with a memory bank: a memory decision made with an empty bank goes to the next variation's target
+    (the scene alone does not tell it), every other step is exact."""
+
+    class Bank:
+        def __init__(self):
+            self.entries = 0
+
+        def clear(self) -> None:
+            self.entries = 0
+
+    def __init__(self, episodes):
+        super().__init__(episodes)
+        self.bank = self.Bank()
+
+    def reset(self) -> None:
+        super().reset()
+        self.bank.clear()
+
+    def predict_keyframe(self, obs, instruction):
+        k = self.k
+        prediction = super().predict_keyframe(obs, instruction)
+        if self.episode.keyframes.memory_decision[k] and self.bank.entries == 0:
+            anchors = np.asarray(self.episode.meta["variation_anchors"])
+            v = int(self.episode.meta["variation"])
+            shift = torch.tensor(anchors[(v + 1) % len(anchors)] - anchors[v], dtype=torch.float32)
+            prediction = dataclasses.replace(prediction, position=prediction.position + shift)
+        self.bank.entries += 1
+        return prediction
+
+
 class Constant:
     """Always the same point and pose; only ``predict`` (no coarse point reported)."""
 
@@ -157,6 +188,18 @@ def test_episodes_without_memory_fields_are_skipped_with_the_reason(episodes):
     assert "memory_decision" not in scalar_metrics({"tasks": {"t": {"overall": {
         "gripper_acc": 1.0, "collision_acc": 1.0, "fine_cm": None, "coarse_cm": None, "rotation_deg": None},
         "memory_decision": m}}})
+
+
+def test_clearing_the_memory_at_the_decision_tells_memory_from_scene(episodes):
+    marked = [with_memory_fields(e) for e in episodes]
+    kept = offline_metrics(RememberingOracle(marked), marked)["tasks"]
+    cleared = offline_metrics(RememberingOracle(marked), marked, clear_memory_at_decision=True)["tasks"]
+    for task in TASKS:
+        assert kept[task]["memory_decision"]["accuracy"] == 1.0
+        assert cleared[task]["memory_decision"]["accuracy"] == 0.0 and cleared[task]["memory_decision"]["count"] > 0
+        assert cleared[task]["per_keyframe"][0]["fine_cm"]["median"] == 0.0  # the steps before it are untouched
+    with pytest.raises(ValueError, match="Oracle has no memory bank"):
+        offline_metrics(Oracle(marked), marked, clear_memory_at_decision=True)
 
 
 def test_a_task_without_memory_decisions_is_not_reported_as_old_demos(episodes):
@@ -286,7 +329,9 @@ def test_cli_writes_the_report_and_names_bad_input(eval_run, memorybench_demos, 
             (["--checkpoint", str(tmp_path / "nope.pt"), "--demos", str(memorybench_demos)], "nope.pt"),
             (["--checkpoint", str(checkpoint), "--demos", str(empty)], "holds no <task>/episodes/"),
             (["--checkpoint", str(checkpoint), "--demos", str(memorybench_demos), "--tasks", "Fog-v1"],
-             "it holds episodes of PutBlockBack-v1, ReopenDrawer-v1")):
+             "it holds episodes of PutBlockBack-v1, ReopenDrawer-v1"),
+            (["--checkpoint", str(checkpoint), "--demos", str(memorybench_demos), "--clear-memory-at-decision"],
+             "is a stage1 checkpoint without a memory")):
         with pytest.raises(SystemExit) as exc:
             offline.main([*argv, "--out", str(out)])
         assert exc.value.code == 2
