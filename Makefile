@@ -2,8 +2,8 @@
 # Both bootstrap the machine first (Mesa lavapipe for SAPIEN, .venv with the project), idempotently.
 PY := .venv/bin/python
 export OMP_NUM_THREADS ?= 2
-DEMO_EPISODES ?= 10
-DEMO_STAGE1_STEPS ?= 1000
+DEMO_EPISODES ?= 20
+DEMO_STAGE1_STEPS ?= 1800
 DEMO_STAGE2_STEPS ?= 600
 DEMO_WORKERS ?= 2
 EVAL_EPISODES ?= 6
@@ -21,7 +21,7 @@ test: setup
 test-slow: setup
 	$(PY) -m pytest -q -m slow
 
-# The project's result, short: ReopenDrawer only (10 demos, 1,000 + 600 training steps), SAM2Act (stage 1) against
+# The project's result, short: ReopenDrawer only (20 demos, 1,800 + 600 training steps), SAM2Act (stage 1) against
 # SAM2Act+ (stage 2) on 6 test episodes, open loop and closed loop. Every step resumes; rerunning skips what is done.
 demo: setup
 	REPRO_OUT=runs/demo REPRO_DATA=data/demo REPRO_TRAIN_EPISODES=$(DEMO_EPISODES) REPRO_VAL_EPISODES=3 \
