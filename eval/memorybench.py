@@ -4,16 +4,22 @@
 
 Reads, per task folder ``<runs>/<task>/`` (written by ``scripts/reproduce_task.sh``): ``eval_<policy>/none/
 results.json`` (closed loop, ``python -m eval``), ``offline_<policy>/offline.json`` (open loop, ``eval.offline``)
-and ``stage1/summary.json`` / ``stage2/summary.json`` (training), for the policies ``sam2act`` and ``sam2act_plus``.
-Writes ``<out>.json``::
+and ``stage1/summary.json`` / ``stage2/summary.json`` / ``metrics.jsonl`` (training), for the policies ``sam2act``
+and ``sam2act_plus``; and the random-pose baseline's closed loop of every task, ``<runs>/random/none/results.json``
+(``python -m eval --checkpoint random``). Writes ``<out>.json``::
 
     {"<task id>": {"sam2act": {"success": 0.0-1.0, "memory_decision": 0.0-1.0, "episodes": N, "per_variation": {..},
-                               "subgoals": {name: share of episodes}, "open_loop": {..}, "training": {..}},
-                   "sam2act_plus": {...}}, ...}
+                               "subgoals": {name: share of episodes}, "open_loop": {..},
+                               "training": {"steps", "seconds", "steps_per_second", "curve": [[step, {..}], ..]}},
+                   "sam2act_plus": {...}, "random": {...}}, ...}
 
 ``<out>.md``: the same as a table beside the paper's numbers, and ``<out>_curves.png``: the in-training open-loop
-metrics (``run.eval_every`` on the validation demos) of both stages, per task. A task whose runs are missing is
-left out.
+metrics (``run.eval_every`` on the validation demos) of both stages, per task.
+
+``make reproduce`` may span several sessions whose ``runs/`` folder is not kept, so a row found in ``<out>.json``
+but not in ``--runs`` is kept (and named on stdout); a row found in ``--runs`` replaces it. The curves picture is
+drawn only when every task of the table has its curves (rows written before curves were recorded have none); else
+the existing picture is left as it is.
 """
 from __future__ import annotations
 
@@ -26,6 +32,8 @@ from sam2act_ms.utils.cli import InputError, input_errors, make_parser
 from sam2act_ms.utils.io import write_bytes_atomic, write_json_atomic
 
 POLICIES = {"sam2act": "stage1", "sam2act_plus": "stage2"}
+BASELINE = "random"  # <runs>/random/: ``python -m eval --checkpoint random`` over every task
+NAMES = {"sam2act": "SAM2Act", "sam2act_plus": "SAM2Act+", BASELINE: "random pose"}
 PAPER = {  # SAM2Act paper, Table 3 (MemoryBench success, %)
     "ReopenDrawer-v1": {"sam2act": 48, "sam2act_plus": 84},
     "PutBlockBack-v1": {"sam2act": 35, "sam2act_plus": 100},
@@ -42,19 +50,25 @@ def _read(path: Path) -> dict | None:
         raise InputError(f"{path} is not JSON ({e})") from e
 
 
-def policy_row(task_dir: Path, task: str, policy: str) -> dict | None:
-    """One policy's numbers on one task, or None when its closed-loop results are missing."""
-    closed = _read(task_dir / f"eval_{policy}" / "none" / "results.json")
-    if closed is None or task not in closed.get("tasks", {}):
+def closed_loop_row(results: dict | None, task: str) -> dict | None:
+    """Success, per variation and subgoal shares of one task in an ``eval`` results.json, or None if it is absent."""
+    if results is None or task not in results.get("tasks", {}):
         return None
-    summary, episodes = closed["tasks"][task], closed["episodes"][task]
+    summary, episodes = results["tasks"][task], results["episodes"][task]
     subgoals: dict[str, float] = {}
     for name in episodes[0]["subgoals"] if episodes else []:
         if name not in ("success",):
             subgoals[name] = round(sum(bool(e["subgoals"].get(name)) for e in episodes) / len(episodes), 4)
-    row = {"success": summary["success_rate"], "episodes": summary["episodes"],
-           "per_variation": summary["per_variation"], "subgoals": subgoals,
-           "memory_decision": None, "open_loop": None, "training": None}
+    return {"success": summary["success_rate"], "episodes": summary["episodes"],
+            "per_variation": summary["per_variation"], "subgoals": subgoals,
+            "memory_decision": None, "open_loop": None, "training": None}
+
+
+def policy_row(task_dir: Path, task: str, policy: str) -> dict | None:
+    """One policy's numbers on one task, or None when its closed-loop results are missing."""
+    row = closed_loop_row(_read(task_dir / f"eval_{policy}" / "none" / "results.json"), task)
+    if row is None:
+        return None
     offline = _read(task_dir / f"offline_{policy}" / "offline.json")
     if offline is not None and task in offline.get("tasks", {}):
         r = offline["tasks"][task]
@@ -68,20 +82,51 @@ def policy_row(task_dir: Path, task: str, policy: str) -> dict | None:
     train = _read(task_dir / POLICIES[policy] / "summary.json")
     if train is not None:
         row["training"] = {k: train.get(k) for k in ("steps", "seconds", "steps_per_second")}
+        row["training"]["curve"] = learning_curve(task_dir / POLICIES[policy] / "metrics.jsonl", task)
     return row
 
 
-def collect(runs: Path) -> dict:
+def learning_curve(metrics: Path, task: str) -> list[list]:
+    """[[step, {metric: value}], ...] from the ``eval/<task>/...`` records of a run's metrics.jsonl."""
+    if not metrics.is_file():
+        return []
+    prefix = f"eval/{task}/"
+    points = []
+    for line in metrics.read_text().splitlines():
+        record = json.loads(line)
+        values = {k[len(prefix):]: v for k, v in record.items() if k.startswith(prefix)}
+        if values:
+            points.append([int(record["step"]), values])
+    return points
+
+
+def collect(runs: Path, previous: dict | None = None) -> tuple[dict, list[str]]:
+    """-> (table, the "task policy" rows kept from ``previous`` because ``runs`` lacks them)."""
     if not runs.is_dir():
         raise InputError(f"--runs {runs} is not a folder; run `make reproduce` (or scripts/reproduce_task.sh) first")
-    table: dict[str, dict] = {}
-    for task_dir in sorted(p for p in runs.iterdir() if p.is_dir()):
+    baseline = _read(runs / BASELINE / "none" / "results.json")
+    found: dict[str, dict] = {}
+    for task_dir in sorted(p for p in runs.iterdir() if p.is_dir() and p.name != BASELINE):
         rows = {policy: policy_row(task_dir, task_dir.name, policy) for policy in POLICIES}
-        if any(rows.values()):
-            table[task_dir.name] = {policy: row for policy, row in rows.items() if row is not None}
-    if not table:
-        raise InputError(f"--runs {runs} holds no task with closed-loop results (<task>/eval_<policy>/none/)")
-    return table
+        found[task_dir.name] = {policy: row for policy, row in rows.items() if row is not None}
+    if not any(found.values()) and baseline is None:
+        raise InputError(f"--runs {runs} holds no task with closed-loop results (<task>/eval_<policy>/none/ or "
+                         f"{BASELINE}/none/)")
+    for task in (baseline or {}).get("tasks", {}):
+        found.setdefault(task, {})[BASELINE] = closed_loop_row(baseline, task)
+    table: dict[str, dict] = {}
+    kept = []
+    for task in sorted(set(found) | set(previous or {})):
+        rows = {}
+        for policy in (*POLICIES, BASELINE):
+            if policy in found.get(task, {}):
+                rows[policy] = found[task][policy]
+            elif policy in (previous or {}).get(task, {}):
+                rows[policy] = previous[task][policy]
+                kept.append(f"{task} {policy}")
+        if rows:
+            table[task] = rows
+    return table, kept
 
 
 def _pct(x: float | None) -> str:
@@ -93,36 +138,30 @@ def markdown(table: dict) -> str:
              "open-loop median cm | training steps, minutes |", "|---|---|---|---|---|---|---|"]
     for task, rows in table.items():
         for policy, row in rows.items():
-            paper = PAPER.get(task, {}).get(policy)
+            paper = PAPER.get(task, {}).get(policy, "–")
             per = ", ".join(f"{v}: {_pct(s)}" for v, s in row["per_variation"].items())
             ol = row["open_loop"] or {}
             chance = _pct(ol.get("memory_chance"))
             train = row["training"] or {}
             minutes = f"{train['seconds'] / 60:.0f}" if train.get("seconds") else "–"
-            name = "SAM2Act+" if policy == "sam2act_plus" else "SAM2Act"
+            name = NAMES[policy]
             successes = round(row["success"] * row["episodes"])
             lines.append(f"| {task} | {name} | **{_pct(row['success'])}** ({successes}/{row['episodes']}) "
-                         f"({paper if paper is not None else '–'}) | {per} | {_pct(row['memory_decision'])} "
+                         f"({paper}) | {per} | {_pct(row['memory_decision'])} "
                          f"({chance}) | {ol.get('fine_cm_median', '–')} | {train.get('steps', '–')}, {minutes} |")
     return "\n".join(lines) + "\n"
 
 
-def learning_curves(runs: Path, tasks: list[str]) -> dict[str, dict[str, list[tuple[int, dict]]]]:
-    """{task: {stage: [(step, {metric: value})]}} from the ``eval/<task>/...`` lines of each run's metrics.jsonl."""
-    curves: dict[str, dict[str, list[tuple[int, dict]]]] = {}
-    for task in tasks:
-        for stage in POLICIES.values():
-            path = runs / task / stage / "metrics.jsonl"
-            if not path.is_file():
-                continue
-            points = []
-            for line in path.read_text().splitlines():
-                record = json.loads(line)
-                prefix = f"eval/{task}/"
-                values = {k[len(prefix):]: v for k, v in record.items() if k.startswith(prefix)}
-                if values:
-                    points.append((int(record["step"]), values))
-            curves.setdefault(task, {})[stage] = points
+def learning_curves(table: dict) -> dict[str, dict[str, list[list]]] | None:
+    """{task: {stage: [[step, {metric: value}], ...]}} of the trained rows, or None when a row's training record
+    predates the curves."""
+    curves: dict[str, dict[str, list[list]]] = {}
+    for task, rows in table.items():
+        for policy, stage in POLICIES.items():
+            training = (rows.get(policy) or {}).get("training")
+            if training is not None and "curve" not in training:
+                return None
+            curves.setdefault(task, {})[stage] = (training or {}).get("curve", [])
     return curves
 
 
@@ -160,15 +199,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--runs", default="runs/memorybench", help="the per-task run folders of make reproduce")
     parser.add_argument("--out", default="results/memorybench_cpu", help="writes <out>.json and <out>.md")
     args = parser.parse_args(argv)
-    with input_errors(parser):
-        table = collect(Path(args.runs))
     out = Path(args.out)
+    with input_errors(parser):
+        table, kept = collect(Path(args.runs), _read(out.with_suffix(".json")))
     out.parent.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out.with_suffix(".json"), table)
     write_bytes_atomic(out.with_suffix(".md"), markdown(table).encode())
-    curves = learning_curves(Path(args.runs), list(table))
-    if any(points for stages in curves.values() for points in stages.values()):
-        plot_curves(curves, out.with_name(out.name + "_curves.png"))
+    if kept:
+        print(f"kept from the earlier {out.with_suffix('.json')} (not in {args.runs}): {', '.join(kept)}")
+    curves = learning_curves(table)
+    picture = out.with_name(out.name + "_curves.png")
+    if curves is not None and any(points for stages in curves.values() for points in stages.values()):
+        plot_curves(curves, picture)
+    elif picture.exists():
+        print(f"{picture} left as it is: some rows of the table have no learning curve")
     print(markdown(table))
     return 0
 

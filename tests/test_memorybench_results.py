@@ -55,10 +55,52 @@ def test_the_table_puts_both_policies_side_by_side(tmp_path, capsys):
     md = (tmp_path / "results/memorybench_cpu.md").read_text()
     assert "| ReopenDrawer-v1 | SAM2Act+ | **100** (6/6) (84) |" in md and "(48)" in md
     assert "SAM2Act+" in capsys.readouterr().out
-    curves = memorybench.learning_curves(runs, [task])
-    assert curves[task]["stage1"] == [(500, {"fine_cm_median": 3.4, "memory_decision": 0.33}),
-                                      (1000, {"fine_cm_median": 0.8, "memory_decision": 0.33})]
+    assert plain["training"]["curve"] == [[500, {"fine_cm_median": 3.4, "memory_decision": 0.33}],
+                                          [1000, {"fine_cm_median": 0.8, "memory_decision": 0.33}]]
     assert (tmp_path / "results/memorybench_cpu_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_rows_of_an_earlier_session_are_kept_and_the_random_baseline_joins_the_table(tmp_path, capsys):
+    """runs/ does not survive a session: a rerun of one task replaces its rows and keeps the others'."""
+    out = tmp_path / "results/memorybench_cpu"
+    first = tmp_path / "runs1"
+    for task in ("ReopenDrawer-v1", "PutBlockBack-v1"):
+        _write(first / task / "eval_sam2act/none/results.json", _closed_loop(task, [False] * 6))
+        _write(first / task / "eval_sam2act_plus/none/results.json", _closed_loop(task, [True, False] * 3))
+        _write(first / task / "stage1/summary.json", {"steps": 100, "seconds": 60.0, "steps_per_second": 1.7})
+    assert memorybench.main(["--runs", str(first), "--out", str(out)]) == 0
+    older = json.loads(out.with_suffix(".json").read_text())  # as written before the curves were recorded
+    for rows in older.values():
+        del rows["sam2act"]["training"]["curve"]
+    out.with_suffix(".json").write_text(json.dumps(older))
+    picture = out.with_name("memorybench_cpu_curves.png")
+    picture.write_bytes(b"earlier picture")
+    capsys.readouterr()
+
+    second = tmp_path / "runs2"
+    _write(second / "PutBlockBack-v1/eval_sam2act_plus/none/results.json", _closed_loop("PutBlockBack-v1", [True] * 6))
+    _write(second / "PutBlockBack-v1/stage2/summary.json", {"steps": 100, "seconds": 60.0, "steps_per_second": 1.7})
+    (second / "PutBlockBack-v1/stage2/metrics.jsonl").write_text(json.dumps(
+        {"step": 50, "eval/PutBlockBack-v1/fine_cm_median": 2.0, "eval/PutBlockBack-v1/memory_decision": 1.0}) + "\n")
+    random_results = {"tasks": {}, "episodes": {}}
+    for task in ("ReopenDrawer-v1", "PutBlockBack-v1"):
+        one = _closed_loop(task, [False] * 6)
+        random_results["tasks"][task], random_results["episodes"][task] = one["tasks"][task], one["episodes"][task]
+    _write(second / "random/none/results.json", random_results)
+    assert memorybench.main(["--runs", str(second), "--out", str(out)]) == 0
+    table = json.loads(out.with_suffix(".json").read_text())
+    assert table["PutBlockBack-v1"]["sam2act_plus"]["success"] == 1.0  # replaced by the new run
+    assert table["PutBlockBack-v1"]["sam2act"]["success"] == 0.0  # kept
+    assert table["ReopenDrawer-v1"]["sam2act_plus"]["success"] == 0.5  # kept
+    assert table["ReopenDrawer-v1"]["random"]["success"] == 0.0 and table["ReopenDrawer-v1"]["random"]["episodes"] == 6
+    printed = capsys.readouterr().out
+    assert "kept from the earlier" in printed and "ReopenDrawer-v1 sam2act_plus" in printed
+    assert "PutBlockBack-v1 sam2act_plus" not in printed.split("\n")[0]
+    assert "| ReopenDrawer-v1 | random pose | **0** (0/6) (–) |" in out.with_suffix(".md").read_text()
+    assert table["PutBlockBack-v1"]["sam2act_plus"]["training"]["curve"] == [
+        [50, {"fine_cm_median": 2.0, "memory_decision": 1.0}]]
+    assert picture.read_bytes() == b"earlier picture"  # the kept rows predate the curves: the picture stays
+    assert "left as it is" in printed
 
 
 def test_missing_runs_are_one_clear_line(tmp_path, capsys):
