@@ -3,8 +3,8 @@
 PY := .venv/bin/python
 export OMP_NUM_THREADS ?= 2
 DEMO_EPISODES ?= 20
-DEMO_STAGE1_STEPS ?= 1800
-DEMO_STAGE2_STEPS ?= 600
+DEMO_STAGE1_STEPS ?= 1000
+DEMO_STAGE2_STEPS ?= 500
 DEMO_WORKERS ?= 2
 EVAL_EPISODES ?= 6
 
@@ -21,12 +21,13 @@ test: setup
 test-slow: setup
 	$(PY) -m pytest -q -m slow
 
-# The project's result, short: ReopenDrawer only (20 demos, 1,800 + 600 training steps), SAM2Act (stage 1) against
-# SAM2Act+ (stage 2) on 6 test episodes, open loop and closed loop. Every step resumes; rerunning skips what is done.
+# The project's result, short: ReopenDrawer only (20 demos, 1,000 stage-1 steps, 500 stage-2 steps of 2 windows in 2
+# torchrun processes), SAM2Act (stage 1) against SAM2Act+ (stage 2) on 6 test episodes, open loop and closed loop.
+# Every step resumes; rerunning skips what is done.
 demo: setup
 	REPRO_OUT=runs/demo REPRO_DATA=data/demo REPRO_TRAIN_EPISODES=$(DEMO_EPISODES) REPRO_VAL_EPISODES=3 \
 		REPRO_TEST_EPISODES=$(EVAL_EPISODES) REPRO_STAGE1_STEPS=$(DEMO_STAGE1_STEPS) \
-		REPRO_STAGE2_STEPS=$(DEMO_STAGE2_STEPS) REPRO_EVAL_EVERY=400 REPRO_WORKERS=$(DEMO_WORKERS) \
+		REPRO_STAGE2_STEPS=$(DEMO_STAGE2_STEPS) REPRO_EVAL_EVERY=400 REPRO_WORKERS=$(DEMO_WORKERS) REPRO_STAGE2_PROCS=2 \
 		bash scripts/reproduce_task.sh ReopenDrawer-v1
 	$(PY) -m eval.memorybench --runs runs/demo --out runs/demo/memorybench
 

@@ -19,6 +19,7 @@ STAGE2_STEPS=${REPRO_STAGE2_STEPS:-1000}
 EVAL_EVERY=${REPRO_EVAL_EVERY:-500}
 STAGE2_AUGMENT=${REPRO_STAGE2_AUGMENT:-false}    # one SE(3) draw per window (PutBlockBack needs it, see README)
 WORKERS=${REPRO_WORKERS:-1}
+STAGE2_PROCS=${REPRO_STAGE2_PROCS:-1}            # stage-2 processes (torchrun, one thread and one window each per step)
 
 $PY -m tasks.generate --task "$TASK" --episodes "$TRAIN_EPISODES" --out "$DATA/train" --workers "$WORKERS"
 $PY -m tasks.generate --task "$TASK" --episodes "$VAL_EPISODES" --seed-start 900000 --obs-every 100000 \
@@ -33,9 +34,16 @@ if [ "$STAGE1_EPISODES" -lt "$TRAIN_EPISODES" ]; then
 fi
 $PY -m trainer.stage1 --config configs/train/stage1_cpu.yaml "${COMMON[@]}" "${STAGE1_DATA[@]}" \
     run.dir="$OUT/stage1" run.steps="$STAGE1_STEPS"
-$PY -m trainer.stage2 --config configs/train/stage2_cpu.yaml "${COMMON[@]}" data.replay="$DATA/replay/$TASK" \
-    run.dir="$OUT/stage2" run.steps="$STAGE2_STEPS" init="$OUT/stage1/checkpoints/last.pt" \
-    augment.enabled="$STAGE2_AUGMENT" augment.per_window=true
+# A window is unrolled step by step through small convolutions that one thread runs nearly as fast as two, so on a
+# CPU two single-threaded processes train about 1.4x the windows per second of one two-threaded process.
+STAGE2=("$PY" -m trainer.stage2)
+if [ "$STAGE2_PROCS" -gt 1 ]; then
+    STAGE2=(env OMP_NUM_THREADS=1 "$(dirname "$PY")/torchrun" --standalone --nproc_per_node "$STAGE2_PROCS"
+            -m trainer.stage2)
+fi
+"${STAGE2[@]}" --config configs/train/stage2_cpu.yaml "${COMMON[@]}" data.replay="$DATA/replay/$TASK" \
+    run.dir="$OUT/stage2" run.steps="$STAGE2_STEPS" windows="$STAGE2_PROCS" \
+    init="$OUT/stage1/checkpoints/last.pt" augment.enabled="$STAGE2_AUGMENT" augment.per_window=true
 
 for policy in sam2act:stage1 sam2act_plus:stage2; do
     name=${policy%%:*}
