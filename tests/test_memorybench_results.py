@@ -105,10 +105,10 @@ def test_rows_of_an_earlier_session_are_kept_and_the_random_baseline_joins_the_t
 
 def test_missing_runs_are_one_clear_line(tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_info:
-        memorybench.main(["--runs", str(tmp_path / "nothing")])
+        memorybench.main(["--runs", str(tmp_path / "nothing"), "--out", str(tmp_path / "out")])
     assert exit_info.value.code == 2
     assert "is not a folder" in capsys.readouterr().err
     (tmp_path / "empty").mkdir()
     with pytest.raises(SystemExit):
-        memorybench.main(["--runs", str(tmp_path / "empty")])
+        memorybench.main(["--runs", str(tmp_path / "empty"), "--out", str(tmp_path / "out")])
     assert "holds no task with closed-loop results" in capsys.readouterr().err
