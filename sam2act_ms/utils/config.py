@@ -40,7 +40,7 @@ def from_dict(cls: type[T], data: dict[str, Any] | None, path: str = "") -> T:
         raise InputError(f"{_join(where, e.full_key)} is required and has no default") from None
     except OmegaConfBaseException as e:
         raise _value_error(cls, data or {}, e.full_key or "", where) from None
-    return _with_tuples(built)
+    return _with_tuples(built, where)
 
 
 def _join(where: str, key: str) -> str:
@@ -89,31 +89,36 @@ def _expected(tp: Any) -> str:
     return f"{text} or null" if optional else text
 
 
-def _with_tuples(obj: Any) -> Any:
-    """OmegaConf gives lists for tuple fields: make them tuples again (recursively), as the dataclasses declare."""
+def _with_tuples(obj: Any, where: str) -> Any:
+    """OmegaConf gives lists for tuple fields: make them tuples again (recursively), as the dataclasses declare; a
+    fixed-length tuple given the wrong number of values is an ``InputError`` (OmegaConf does not check lengths)."""
     if not dataclasses.is_dataclass(obj):
         return obj
     hints = typing.get_type_hints(type(obj))
     for f in dataclasses.fields(obj):
-        setattr(obj, f.name, _retuple(hints[f.name], getattr(obj, f.name)))
+        setattr(obj, f.name, _retuple(hints[f.name], getattr(obj, f.name), _join(where, f.name)))
     return obj
 
 
-def _retuple(tp: Any, value: Any) -> Any:
+def _retuple(tp: Any, value: Any, path: str) -> Any:
     tp = _strip_optional(tp)
     if dataclasses.is_dataclass(value):
-        return _with_tuples(value)
+        return _with_tuples(value, path)
     origin = typing.get_origin(tp)
     if origin is tuple and isinstance(value, (list, tuple)):
         args = typing.get_args(tp)
-        items = args[:1] * len(value) if args[-1:] == (Ellipsis,) else args
-        return tuple(_retuple(a, v) for a, v in zip(items, value)) if items else tuple(value)
+        if args[-1:] == (Ellipsis,):
+            args = args[:1] * len(value)
+        elif args and len(args) != len(value):
+            raise InputError(f"{path}={list(value)!r}: expected a list of {len(args)} values, got {len(value)}")
+        return tuple(_retuple(a, v, f"{path}[{i}]") for i, (a, v) in enumerate(zip(args, value))) if args \
+            else tuple(value)
     if origin is list and isinstance(value, list):
         item = (typing.get_args(tp) or (Any,))[0]
-        return [_retuple(item, v) for v in value]
+        return [_retuple(item, v, f"{path}[{i}]") for i, v in enumerate(value)]
     if origin is dict and isinstance(value, dict):
         item = (typing.get_args(tp) or (Any, Any))[1]
-        return {k: _retuple(item, v) for k, v in value.items()}
+        return {k: _retuple(item, v, f"{path}.{k}") for k, v in value.items()}
     return value
 
 
