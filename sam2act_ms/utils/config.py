@@ -40,7 +40,37 @@ def from_dict(cls: type[T], data: dict[str, Any] | None, path: str = "") -> T:
         raise InputError(f"{_join(where, e.full_key)} is required and has no default") from None
     except OmegaConfBaseException as e:
         raise _value_error(cls, data or {}, e.full_key or "", where) from None
+    raw = OmegaConf.to_container(data) if OmegaConf.is_config(data) else (data or {})
+    _check_scalars(cls, raw, where)
     return _with_tuples(built, where)
+
+
+def _check_scalars(tp: Any, value: Any, path: str) -> None:
+    """What OmegaConf converts but a typo more likely means: a number for a bool or string field, a bool for a
+    number field. Raises the same ``InputError`` as a value OmegaConf rejects."""
+    base = _strip_optional(tp)
+    if value is None:
+        return
+    if dataclasses.is_dataclass(base) and isinstance(value, dict):
+        hints = typing.get_type_hints(base)
+        for key, item in value.items():
+            _check_scalars(hints.get(key, Any), item, _join(path, str(key)))
+        return
+    origin = typing.get_origin(base)
+    if origin in (list, tuple) and isinstance(value, (list, tuple)):
+        args = [a for a in typing.get_args(base) if a is not Ellipsis] or [Any]
+        for i, item in enumerate(value):
+            _check_scalars(args[min(i, len(args) - 1)], item, f"{path}[{i}]")
+        return
+    if origin is dict and isinstance(value, dict):
+        item_tp = (typing.get_args(base) or (Any, Any))[1]
+        for key, item in value.items():
+            _check_scalars(item_tp, item, f"{path}.{key}")
+        return
+    wrong = ((base is bool and not isinstance(value, bool)) or (base is str and not isinstance(value, str))
+             or (base in (int, float) and isinstance(value, bool)))
+    if wrong:
+        raise InputError(f"{path}={value!r} ({type(value).__name__}): expected {_expected(tp)}")
 
 
 def _join(where: str, key: str) -> str:
