@@ -180,6 +180,8 @@ def test_config_errors_name_the_bad_value():
         cpu_config("mvt.depht=3")
     with pytest.raises(ValueError, match=r"render.scene_lo=\[-0.5, -0.5\]: expected a list of 3 values, got 2"):
         cpu_config("render.scene_lo=[-0.5,-0.5]")
+    with pytest.raises(ValueError, match=r"encoder.enabled=1 \(int\): expected true or false"):
+        cpu_config("encoder.enabled=1")
 
 
 # ------------------------------------------------------------------------------------------------ language
