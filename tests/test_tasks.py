@@ -200,6 +200,34 @@ def _scene_signature(env_id: str, u) -> np.ndarray:
     return np.asarray(blocks).reshape(-1)
 
 
+# Known to fail: the arm stops a few millimetres off a place pose, by an amount that depends on where the place is,
+# so a moved block does not rest exactly where an unmoved one would (README, "the benchmark leaks 2 mm").
+PLACEMENT_SIGNATURE = {"RearrangeBlock-v1": "the block moved onto patch 1 rests 2.0 mm off its centre, the unmoved "
+                                            "block exactly on its patch: a memoryless policy reads which was moved",
+                       "PutBlockBack-v1": "the block put at the centre rests up to 1.8 mm apart in the variations "
+                                          "(seed 7): it came from a different patch"}
+
+
+def test_the_scene_after_the_cue_is_the_same_to_the_millimetre(cue_demos, request):
+    """The scene after the cue at the resolution a network can read (the fine view's pixels are 3.9 mm): the
+    variations' scene states agree within 0.5 mm, not just the 1.2 cm the render test allows."""
+    env_id, demos = cue_demos
+    if env_id in PLACEMENT_SIGNATURE:
+        request.applymarker(pytest.mark.xfail(strict=True, reason=PLACEMENT_SIGNATURE[env_id]))
+    env = gym.make(env_id, obs_mode="state_dict", render_backend="none", control_mode="pd_joint_pos")
+    for seed, runs in demos.items():
+        env.reset(**runs[0][0].reset_kwargs)
+        u = env.unwrapped
+        signatures = []
+        for traj, kf in runs:
+            u.set_state_dict(map_nested(traj.state(int(kf.index[_undecided_keyframes(traj, kf)[-1]])),
+                                        torch.from_numpy))
+            signatures.append(_scene_signature(env_id, u))
+        spread = np.ptp(np.stack(signatures), axis=0).max()
+        assert spread < 0.0005, f"{env_id} seed {seed}: the scenes after the cue differ by {spread * 1000:.2f} mm"
+    env.close()
+
+
 def _render_static_cameras(render_env, state: dict) -> np.ndarray:
     """RGB of the four static cameras for ``state``, with the robot moved to the same rest pose (the robot itself
     is compared joint by joint in the test above)."""
