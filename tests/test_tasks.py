@@ -200,6 +200,20 @@ def _scene_signature(env_id: str, u) -> np.ndarray:
     return np.asarray(blocks).reshape(-1)
 
 
+
+def _cue_state(traj, kf) -> dict:
+    """The recorded state the first memory decision is predicted from (the last undecided keyframe)."""
+    return traj.state(int(kf.index[_undecided_keyframes(traj, kf)[-1]]))
+
+
+def _signature_spread(env_id: str, u, states) -> float:
+    """The largest difference (m) between the scene signatures of ``states`` (set on the env ``u`` one by one)."""
+    signatures = []
+    for state in states:
+        u.set_state_dict(map_nested(state, torch.from_numpy))
+        signatures.append(_scene_signature(env_id, u))
+    return float(np.ptp(np.stack(signatures), axis=0).max())
+
 # Known to fail: the arm stops a few millimetres off a place pose, by an amount that depends on where the place is,
 # so a moved block does not rest exactly where an unmoved one would (README, "the benchmark leaks 2 mm").
 PLACEMENT_SIGNATURE = {"RearrangeBlock-v1": "the block moved onto patch 1 rests 2.0 mm off its centre, the unmoved "
@@ -217,13 +231,7 @@ def test_the_scene_after_the_cue_is_the_same_to_the_millimetre(cue_demos, reques
     env = gym.make(env_id, obs_mode="state_dict", render_backend="none", control_mode="pd_joint_pos")
     for seed, runs in demos.items():
         env.reset(**runs[0][0].reset_kwargs)
-        u = env.unwrapped
-        signatures = []
-        for traj, kf in runs:
-            u.set_state_dict(map_nested(traj.state(int(kf.index[_undecided_keyframes(traj, kf)[-1]])),
-                                        torch.from_numpy))
-            signatures.append(_scene_signature(env_id, u))
-        spread = np.ptp(np.stack(signatures), axis=0).max()
+        spread = _signature_spread(env_id, env.unwrapped, [_cue_state(traj, kf) for traj, kf in runs])
         assert spread < 0.0005, f"{env_id} seed {seed}: the scenes after the cue differ by {spread * 1000:.2f} mm"
     env.close()
 
@@ -248,14 +256,8 @@ def test_variations_look_identical_after_the_cue_and_differ_before(cue_demos):
         render_env.reset(**runs[0][0].reset_kwargs)
         u = render_env.unwrapped
         starts = [traj.state(0) for traj, _ in runs]
-        cues = [traj.state(int(kf.index[_undecided_keyframes(traj, kf)[-1]])) for traj, kf in runs]
-        spread = {}
-        for when, states in (("start", starts), ("cue", cues)):
-            signatures = []
-            for state in states:
-                u.set_state_dict(map_nested(state, torch.from_numpy))
-                signatures.append(_scene_signature(env_id, u))
-            spread[when] = np.ptp(np.stack(signatures), axis=0).max()
+        cues = [_cue_state(traj, kf) for traj, kf in runs]
+        spread = {when: _signature_spread(env_id, u, states) for when, states in (("start", starts), ("cue", cues))}
         assert spread["start"] > 0.1, "variations should differ before the cue"
         assert spread["cue"] < 0.012, f"seed {seed}: the scene after the cue differs by {spread['cue']:.4f} m"
         images_start = [_render_static_cameras(render_env, s) for s in starts]
