@@ -26,6 +26,9 @@ from mani_skill.examples.motionplanning.panda.motionplanner import PandaArmMotio
 TOP_DOWN = np.array([0.0, 0.0, -1.0])
 # The Panda's rest arm configuration in TableSceneBuilder (the "home" pose of every episode).
 REST_QPOS = np.array([0.0, np.pi / 8, 0.0, -np.pi * 5 / 8, 0.0, np.pi * 3 / 4, np.pi / 4])
+END_TOLERANCE = 1e-5  # m and rad: how close a plan's last configuration puts the TCP to its goal
+END_NEWTON_STEPS = 10
+END_JOINT_SPEED = 0.2  # rad/s of the final step onto the goal
 
 
 class PlanningFailed(RuntimeError):
@@ -88,14 +91,56 @@ class ScriptedArm:
 
     def _screw(self, pose: sapien.Pose, start: np.ndarray) -> dict | None:
         planning_pose = self.solver._transform_pose_for_planning(pose)
+        goal = np.concatenate([planning_pose.p, planning_pose.q])
         with contextlib.redirect_stdout(io.StringIO()):  # mplib prints planner failures to stdout
             try:
                 result = self.solver.planner.plan_screw(
-                    np.concatenate([planning_pose.p, planning_pose.q]), start,
-                    time_step=self.base_env.control_timestep, use_point_cloud=self.solver.use_point_cloud)
+                    goal, start, time_step=self.base_env.control_timestep, use_point_cloud=self.solver.use_point_cloud)
             except RuntimeError:  # mplib's time parameterization rejects degenerate paths
                 return None
-        return result if result["status"] == "Success" else None
+        if result["status"] != "Success":
+            return None
+        return self._land_on_goal(result, start, self.solver.planner.transform_goal_to_wrt_base(goal))
+
+    def _land_on_goal(self, plan: dict, start: np.ndarray, goal_in_base: np.ndarray) -> dict:
+        """``plan`` with its end moved onto the goal pose.
+
+        mplib integrates a screw in first-order Jacobian steps of 0.1 rad, so its last configuration leaves the TCP
+        millimetres off the goal (9 mm after a 20 cm move), by an amount that depends on the path: a block set down
+        there would rest where the path (the variation) put it and give the answer away. Newton steps on the
+        forward kinematics (body-frame Jacobian) move the last configuration onto the goal, and a few control
+        steps (smoothstep) go there."""
+        if not len(plan["position"]):
+            return plan
+        model = self.solver.planner.pinocchio_model
+        tcp = self.solver.planner.link_name_2_idx[self.solver.planner.move_group]
+        goal_rotation = _rotation(goal_in_base[3:])
+        q = np.r_[plan["position"][-1], start[7:]]
+        for _ in range(END_NEWTON_STEPS):
+            model.compute_forward_kinematics(q)
+            reached = model.get_link_pose(tcp)
+            rotation = _rotation(reached[3:])
+            turn = rotation.T @ goal_rotation  # near the identity: its skew part is the rotation vector
+            error = np.r_[rotation.T @ (goal_in_base[:3] - reached[:3]),
+                          0.5 * np.array([turn[2, 1] - turn[1, 2], turn[0, 2] - turn[2, 0], turn[1, 0] - turn[0, 1]])]
+            if np.abs(error).max() < END_TOLERANCE:
+                break
+            model.compute_full_jacobian(q)
+            q[:7] += np.linalg.pinv(model.get_link_jacobian(tcp, local=True)[:, :7]) @ error
+        limits = self.solver.planner.joint_limits[:7]
+        if np.abs(error).max() >= END_TOLERANCE or (q[:7] < limits[:, 0]).any() or (q[:7] > limits[:, 1]).any():
+            return plan  # the goal is not reachable exactly from here: keep mplib's end
+        last = plan["position"][-1]
+        n = max(int(np.ceil(np.abs(q[:7] - last).max() / (END_JOINT_SPEED * self.base_env.control_timestep))), 1)
+        s = np.linspace(0.0, 1.0, n + 1)[1:, None]
+        extra = last + (s * s * (3.0 - 2.0 * s)) * (q[:7] - last)
+        landed = dict(plan, position=np.vstack([plan["position"], extra]))
+        for key in ("velocity", "acceleration"):
+            landed[key] = np.vstack([plan[key], np.zeros_like(extra)])
+        dt = self.base_env.control_timestep
+        landed["time"] = np.r_[plan["time"], plan["time"][-1] + dt * np.arange(1, n + 1)]
+        landed["duration"] = plan["duration"] + dt * n
+        return landed
 
     def failed(self, error: PlanningFailed) -> bool:
         """Report a planning failure to the recorder (``note_failure``: the step and the planner's message, kept in
@@ -166,6 +211,10 @@ class ScriptedArm:
         self.close_gripper()
         self.hover_and_descend(lambda h: self.top_down_pose(top + np.array([0.0, 0.0, h])), hovers,
                                self.top_down_pose(top - np.array([0.0, 0.0, depth])))
+
+
+def _rotation(quaternion_wxyz: np.ndarray) -> np.ndarray:
+    return sapien.Pose(q=quaternion_wxyz).to_transformation_matrix()[:3, :3]
 
 
 def reset_for_demo(env, seed: int, variation: int | None):

@@ -196,8 +196,9 @@ def _scene_signature(env_id: str, u) -> np.ndarray:
         return u.drawer_qpos()[0].numpy()
     if env_id == "PutBlockBack-v1":
         return u.block.pose.p[0, :2].numpy()
-    blocks = sorted([tuple(u.patch_block.pose.p[0, :2].numpy()), tuple(u.center_block.pose.p[0, :2].numpy())])
-    return np.asarray(blocks).reshape(-1)
+    # Ordered by y, where the patches lie apart (their x agree, so a tie there would pair different blocks).
+    blocks = sorted([u.patch_block.pose.p[0, :2].numpy(), u.center_block.pose.p[0, :2].numpy()], key=lambda p: p[1])
+    return np.concatenate(blocks)
 
 
 
@@ -214,20 +215,10 @@ def _signature_spread(env_id: str, u, states) -> float:
         signatures.append(_scene_signature(env_id, u))
     return float(np.ptp(np.stack(signatures), axis=0).max())
 
-# Known to fail: the arm stops a few millimetres off a place pose, by an amount that depends on where the place is,
-# so a moved block does not rest exactly where an unmoved one would (README, "the benchmark leaks 2 mm").
-PLACEMENT_SIGNATURE = {"RearrangeBlock-v1": "the block moved onto patch 1 rests 2.0 mm off its centre, the unmoved "
-                                            "block exactly on its patch: a memoryless policy reads which was moved",
-                       "PutBlockBack-v1": "the block put at the centre rests up to 1.8 mm apart in the variations "
-                                          "(seed 7): it came from a different patch"}
-
-
-def test_the_scene_after_the_cue_is_the_same_to_the_millimetre(cue_demos, request):
+def test_the_scene_after_the_cue_is_the_same_to_the_millimetre(cue_demos):
     """The scene after the cue at the resolution a network can read (the fine view's pixels are 3.9 mm): the
     variations' scene states agree within 0.5 mm, not just the 1.2 cm the render test allows."""
     env_id, demos = cue_demos
-    if env_id in PLACEMENT_SIGNATURE:
-        request.applymarker(pytest.mark.xfail(strict=True, reason=PLACEMENT_SIGNATURE[env_id]))
     env = gym.make(env_id, obs_mode="state_dict", render_backend="none", control_mode="pd_joint_pos")
     for seed, runs in demos.items():
         env.reset(**runs[0][0].reset_kwargs)
