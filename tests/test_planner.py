@@ -1,0 +1,52 @@
+"""The demonstrators' motion layer (tasks/planner.py): plans that land on their goal, and planner failures."""
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+import tasks  # noqa: F401  (registers the tasks)
+from tasks.planner import PlanningFailed, ScriptedArm
+
+
+@pytest.mark.parametrize("goal_xyz", [(0.02, 0.24, 0.05), (0.02, -0.04, 0.05), (-0.1, 0.1, 0.2), (0.1, -0.15, 0.1)])
+def test_a_move_puts_the_tcp_on_its_goal(goal_xyz):
+    """mplib's screw plans alone end 3-9 mm off (first-order steps): a block placed there rests where the path,
+    not the goal, says. The executed move ends within 0.5 mm of the goal."""
+    env = gym.make("RearrangeBlock-v1", obs_mode="none", render_backend="none", control_mode="pd_joint_pos")
+    env.reset(seed=0)
+    arm = ScriptedArm(env)
+    goal = arm.top_down_pose(np.array(goal_xyz))
+    arm.move(goal)
+    error = env.unwrapped.agent.tcp.pose.p[0].numpy() - goal.p
+    assert np.abs(error).max() < 0.0005, f"TCP {error * 1000} mm off the goal {goal_xyz}"
+    env.close()
+
+
+def test_an_empty_plan_leaves_the_arm_where_it_is(monkeypatch):
+    env = gym.make("ReopenDrawer-v1", obs_mode="none", render_backend="none", control_mode="pd_joint_pos")
+    env.reset(seed=0)
+    arm = ScriptedArm(env)
+    # the planner's answer when the target is the current pose: success with a path of no waypoints
+    monkeypatch.setattr(arm.solver.planner, "plan_screw",
+                        lambda *args, **kwargs: {"status": "Success", "position": np.zeros((0, 7)),
+                                                 "velocity": np.zeros((0, 7))})
+    before = env.unwrapped.elapsed_steps.clone()
+    arm.move(arm.top_down_pose(np.array([0.0, -0.1, 0.2])))
+    assert torch.equal(env.unwrapped.elapsed_steps, before)
+    env.close()
+
+
+def test_a_planner_error_is_a_planning_failure(monkeypatch):
+    env = gym.make("ReopenDrawer-v1", obs_mode="none", render_backend="none", control_mode="pd_joint_pos")
+    env.reset(seed=0)
+    arm = ScriptedArm(env)
+
+    def degenerate(*args, **kwargs):
+        raise RuntimeError("Fail to parameterize path")  # what mplib's TOPP raises on a degenerate path
+
+    monkeypatch.setattr(arm.solver.planner, "plan_screw", degenerate)
+    with pytest.raises(PlanningFailed, match="no plan to pose"):
+        arm.move(arm.top_down_pose(np.array([0.0, -0.1, 0.2])))
+    env.close()
