@@ -28,7 +28,6 @@ TOP_DOWN = np.array([0.0, 0.0, -1.0])
 REST_QPOS = np.array([0.0, np.pi / 8, 0.0, -np.pi * 5 / 8, 0.0, np.pi * 3 / 4, np.pi / 4])
 END_TOLERANCE = 1e-5  # m and rad: how close a plan's last configuration puts the TCP to its goal
 END_NEWTON_STEPS = 10
-END_JOINT_SPEED = 0.2  # rad/s of the final step onto the goal
 
 
 class PlanningFailed(RuntimeError):
@@ -108,8 +107,7 @@ class ScriptedArm:
         mplib integrates a screw in first-order Jacobian steps of 0.1 rad, so its last configuration leaves the TCP
         millimetres off the goal (9 mm after a 20 cm move), by an amount that depends on the path: a block set down
         there would rest where the path (the variation) put it and give the answer away. Newton steps on the
-        forward kinematics (body-frame Jacobian) move the last configuration onto the goal, and a few control
-        steps (smoothstep) go there."""
+        forward kinematics (body-frame Jacobian) move the last configuration onto the goal."""
         if not len(plan["position"]):
             return plan
         model = self.solver.planner.pinocchio_model
@@ -130,16 +128,14 @@ class ScriptedArm:
         limits = self.solver.planner.joint_limits[:7]
         if np.abs(error).max() >= END_TOLERANCE or (q[:7] < limits[:, 0]).any() or (q[:7] > limits[:, 1]).any():
             return plan  # the goal is not reachable exactly from here: keep mplib's end
-        last = plan["position"][-1]
-        n = max(int(np.ceil(np.abs(q[:7] - last).max() / (END_JOINT_SPEED * self.base_env.control_timestep))), 1)
-        s = np.linspace(0.0, 1.0, n + 1)[1:, None]
-        extra = last + (s * s * (3.0 - 2.0 * s)) * (q[:7] - last)
-        landed = dict(plan, position=np.vstack([plan["position"], extra]))
-        for key in ("velocity", "acceleration"):
-            landed[key] = np.vstack([plan[key], np.zeros_like(extra)])
-        dt = self.base_env.control_timestep
-        landed["time"] = np.r_[plan["time"], plan["time"][-1] + dt * np.arange(1, n + 1)]
-        landed["duration"] = plan["duration"] + dt * n
+        # Spread the correction over the whole motion (smoothstep in time: zero extra velocity at both ends), so
+        # the arm does not stop short and then creep onto the goal (that would be one more keyframe).
+        times = plan["time"] - plan["time"][0]
+        s = times / times[-1] if times[-1] > 0 else np.ones_like(times)
+        correction = q[:7] - plan["position"][-1]
+        landed = dict(plan, position=plan["position"] + (s * s * (3.0 - 2.0 * s))[:, None] * correction)
+        if times[-1] > 0:
+            landed["velocity"] = plan["velocity"] + (6.0 * s * (1.0 - s) / times[-1])[:, None] * correction
         return landed
 
     def failed(self, error: PlanningFailed) -> bool:
@@ -178,13 +174,13 @@ class ScriptedArm:
         return self.grasp_pose(TOP_DOWN, closing, center)
 
     def hover_and_descend(self, hover_at: Callable[[float], sapien.Pose], hovers: Sequence[float],
-                          goal: sapien.Pose, hover_ignore_collision: bool = False) -> None:
+                          goal: sapien.Pose, hover_ignore_collision: bool = False) -> float:
         """Move to ``hover_at(h)`` and descend straight to ``goal`` (a contact motion: ignore-collision), for the
         first height ``h`` of ``hovers`` from which both plan.
 
         Both motions are planned before either runs (the descent from where the hover motion ends): a straight
         descent can fail from one hover configuration (a joint limit on the way) and work from another, and trying
-        heights only on paper leaves no trace of the failed ones in the demo.
+        heights only on paper leaves no trace of the failed ones in the demo. Returns the height used.
         """
         failure: PlanningFailed | None = None
         for height in hovers:
@@ -199,18 +195,21 @@ class ScriptedArm:
                 continue
             self.execute(hover, hover_ignore_collision)
             self.execute(descent, ignore_collision=True)
-            return
+            return height
         raise PlanningFailed(f"no straight descent to p={np.round(goal.p, 3)} from hovers {list(hovers)}: {failure}")
 
     def press(self, top: np.ndarray, depth: float, hovers: Sequence[float] = (0.10, 0.07, 0.13)) -> None:
-        """Go home, close the gripper, hover over ``top`` and push ``depth`` below it; the next motion lifts off.
+        """Go home, close the gripper, hover over ``top``, push ``depth`` below it and lift back to the hover.
 
         Starting from the rest configuration makes the press (the memory cue) the same joint motion whatever
-        the arm did before it."""
+        the arm did before it. The straight lift leaves the button before the next motion starts: a long motion
+        that began in contact could slow below the keyframe detector's tolerance as the button lets go, by an
+        amount that varies with the scene, and so split into a variation-dependent number of keyframes."""
         self.go_home()
         self.close_gripper()
-        self.hover_and_descend(lambda h: self.top_down_pose(top + np.array([0.0, 0.0, h])), hovers,
-                               self.top_down_pose(top - np.array([0.0, 0.0, depth])))
+        hover = lambda h: self.top_down_pose(top + np.array([0.0, 0.0, h]))  # noqa: E731
+        height = self.hover_and_descend(hover, hovers, self.top_down_pose(top - np.array([0.0, 0.0, depth])))
+        self.move(hover(height), ignore_collision=True)
 
 
 def _rotation(quaternion_wxyz: np.ndarray) -> np.ndarray:
