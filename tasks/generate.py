@@ -15,7 +15,7 @@ Use a separate ``--out`` for test demos (summary.json describes the last run's r
 
 Re-running is safe: committed episodes are kept, failed seeds are kept as failed (``--retry-failed``
 runs them again), and partial or altered episodes (no commit record, size/hash mismatch) are deleted and
-generated again. Output is deterministic per seed when the demonstrator is (screw motions are; mplib
+generated again, as are episodes and failures recorded by other demonstrator code (``demonstrator_version``). Output is deterministic per seed when the demonstrator is (screw motions are; mplib
 0.1.1 does not expose the seeds of its RRT and IK sampling). A demo counts as succeeded when the
 demonstrator returns True and the env's final ``success`` flag agrees; failed demos keep no trajectory.
 """
@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import hashlib
+import inspect
 import json
 import multiprocessing
 import random
@@ -36,6 +38,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch
+from mani_skill.utils.registration import REGISTERED_ENVS
 from tqdm import tqdm
 
 from sam2act_ms.data.episode import Episode, Keyframes
@@ -51,6 +54,27 @@ from tasks.memorybench.base import balanced_variation
 from sam2act_ms.data.seeds import TEST_SEED_START, TRAIN_SEED_START  # also importable from here
 
 DEFAULT_OBS_EVERY = 10
+_REPO_ROOT = Path(__file__).resolve().parents[1]
+# Code every demo depends on besides its task and demonstrator: how the arm moves, what is recorded, and how
+# keyframes are found (they are stored in the episode).
+_DEMO_CODE = ("tasks/planner.py", "tasks/recording/recorder.py", "sam2act_ms/data/keyframes.py")
+
+
+def demonstrator_version(task: str, perturbed: bool = False) -> str:
+    """A digest (16 hex digits) of the source of the code that makes a demo of ``task``: its demonstrator, its
+    env class and the bases of ours it inherits, ``_DEMO_CODE`` and, if ``perturbed``, tasks/perturbations.
+    An episode recorded under another digest came from other code and is generated again, not reused."""
+    files = {_REPO_ROOT / f for f in _DEMO_CODE}
+    files.add(Path(inspect.getsourcefile(get_demonstrator(task))).resolve())
+    files.update(Path(inspect.getsourcefile(c)).resolve() for c in REGISTERED_ENVS[task].cls.__mro__
+                 if c.__module__.split(".")[0] in ("tasks", "sam2act_ms"))
+    if perturbed:
+        files.update((_REPO_ROOT / "tasks" / "perturbations").glob("*.py"))
+    digest = hashlib.sha256()
+    for path in sorted(files):
+        name = str(path.relative_to(_REPO_ROOT)) if path.is_relative_to(_REPO_ROOT) else path.name
+        digest.update(name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()[:16]
 
 
 @dataclass
@@ -110,6 +134,7 @@ class EpisodeGenerator:
         self.task_dir = Path(config.out) / config.task
         self._recorder: DemoRecorder | None = None
         self._renderer: ObservationRenderer | None = None
+        self.version = demonstrator_version(config.task, config.perturbation is not None)
 
     @property
     def recorder(self) -> DemoRecorder:
@@ -154,7 +179,8 @@ class EpisodeGenerator:
             solved, reason = False, "demonstrator took no steps"
         if traj is not None and "variation" in traj.info:
             variation = int(traj.info["variation"][-1])
-        meta = {"variation": variation, "instruction": getattr(base, "instruction", None)}
+        meta = {"variation": variation, "instruction": getattr(base, "instruction", None),
+                "demonstrator_version": self.version}
         if hasattr(base, "variation_anchors"):
             meta["variation_anchors"] = base.variation_anchors()[0].cpu().numpy().round(5).tolist()
         if not solved:
@@ -208,10 +234,14 @@ def _run_in_worker(seed: int) -> dict[str, Any]:
 def _plan(config: GenerateConfig, task_dir: Path) -> tuple[list[int], dict[str, int]]:
     """Seeds to generate now; deletes partial/corrupt episodes (and stale failures with retry_failed)."""
     todo: list[int] = []
-    counts = {"reused": 0, "regenerated_corrupt": 0, "retried_failed": 0}
+    counts = {"reused": 0, "regenerated_corrupt": 0, "regenerated_stale": 0, "retried_failed": 0}
+    version = demonstrator_version(config.task, config.perturbation is not None)
     for seed in range(config.seed_start, config.seed_start + config.episodes):
         status, detail = episode_status(task_dir, seed)
         paths = episode_paths(task_dir, seed)
+        if status in ("complete", "failed") and _recorded_version(paths, status) != version:
+            status = "stale"
+            counts["regenerated_stale"] += 1
         if status == "complete":
             counts["reused"] += 1
             if config.mcap and not paths["mcap"].exists():
@@ -228,7 +258,16 @@ def _plan(config: GenerateConfig, task_dir: Path) -> tuple[list[int], dict[str, 
         for path in paths.values():
             path.unlink(missing_ok=True)
         todo.append(seed)
+    if counts["regenerated_stale"]:
+        print(f"[tasks.generate] {counts['regenerated_stale']} episode(s) in {task_dir} were recorded by other "
+              f"demonstrator code (version {version} now): generating them again", file=sys.stderr)
     return todo, counts
+
+
+def _recorded_version(paths: dict[str, Path], status: str) -> str | None:
+    if status == "complete":
+        return json.loads(paths["json"].read_text())["sam2act_ms"].get("demonstrator_version")
+    return json.loads(paths["failed"].read_text()).get("demonstrator_version")
 
 
 def summarize(config: GenerateConfig, task_dir: Path) -> dict[str, Any]:

@@ -109,6 +109,22 @@ def test_rerun_skips_completed_episodes(run):
     assert [p.stat().st_mtime_ns for p in sorted((run.task_dir / "episodes").iterdir())] == mtimes
 
 
+def test_episodes_recorded_by_other_demonstrator_code_are_generated_again(run, capsys):
+    """Demos recorded before a change to the demonstrator, its task or the planner are not reused: an episode
+    whose record names another ``demonstrator_version`` is generated again (and then reused)."""
+    for seed in SEEDS:
+        json_path = episode_paths(run.task_dir, seed)["json"]
+        record = json.loads(json_path.read_text())
+        assert record["sam2act_ms"]["demonstrator_version"] == run.generator.version
+        record["sam2act_ms"]["demonstrator_version"] = "0000000000000000"  # what older code wrote
+        json_path.write_text(json.dumps(record))
+    summary = generate(run.config, run.generator)
+    assert summary["regenerated_stale"] == 2 and summary["generated_now"] == 2 and summary["episodes_succeeded"] == 2
+    assert "2 episode(s)" in capsys.readouterr().err
+    again = generate(run.config, run.generator)
+    assert again["generated_now"] == 0 and again["reused"] == 2
+
+
 def test_corrupt_and_partial_episodes_are_detected_and_regenerated(run, tmp_path):
     before = {s: load_episode(episode_paths(run.task_dir, s)["json"]) for s in SEEDS}
     truncated, uncommitted = (episode_paths(run.task_dir, s) for s in SEEDS)
