@@ -17,9 +17,9 @@ and ``sam2act_plus``; and the random-pose baseline's closed loop of every task, 
 metrics (``run.eval_every`` on the validation demos) of both stages, per task.
 
 ``make reproduce`` may span several sessions whose ``runs/`` folder is not kept, so a row found in ``<out>.json``
-but not in ``--runs`` is kept (and named on stdout); a row found in ``--runs`` replaces it. The curves picture is
-drawn only when every task of the table has its curves (rows written before curves were recorded have none); else
-the existing picture is left as it is.
+but not in ``--runs`` is kept (and named on stdout); a row found in ``--runs`` replaces it. The curves picture shows the tasks whose rows have their curves (rows
+written before curves were recorded have none, and are named on stdout); when no task has them, the existing
+picture is left as it is.
 """
 from __future__ import annotations
 
@@ -152,17 +152,18 @@ def markdown(table: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def learning_curves(table: dict) -> dict[str, dict[str, list[list]]] | None:
-    """{task: {stage: [[step, {metric: value}], ...]}} of the trained rows, or None when a row's training record
-    predates the curves."""
+def learning_curves(table: dict) -> tuple[dict[str, dict[str, list[list]]], list[str]]:
+    """({task: {stage: [[step, {metric: value}], ...]}} of the tasks whose trained rows all have their curves,
+    [the other tasks]: a row written before the curves were recorded has none)."""
     curves: dict[str, dict[str, list[list]]] = {}
+    missing: list[str] = []
     for task, rows in table.items():
-        for policy, stage in POLICIES.items():
-            training = (rows.get(policy) or {}).get("training")
-            if training is not None and "curve" not in training:
-                return None
-            curves.setdefault(task, {})[stage] = (training or {}).get("curve", [])
-    return curves
+        trainings = {stage: (rows.get(policy) or {}).get("training") for policy, stage in POLICIES.items()}
+        if any(t is not None and "curve" not in t for t in trainings.values()):
+            missing.append(task)
+        elif any((t or {}).get("curve") for t in trainings.values()):
+            curves[task] = {stage: (t or {}).get("curve", []) for stage, t in trainings.items()}
+    return curves, missing
 
 
 def plot_curves(curves: dict, path: Path) -> None:
@@ -207,12 +208,14 @@ def main(argv: list[str] | None = None) -> int:
     write_bytes_atomic(out.with_suffix(".md"), markdown(table).encode())
     if kept:
         print(f"kept from the earlier {out.with_suffix('.json')} (not in {args.runs}): {', '.join(kept)}")
-    curves = learning_curves(table)
+    curves, missing = learning_curves(table)
     picture = out.with_name(out.name + "_curves.png")
-    if curves is not None and any(points for stages in curves.values() for points in stages.values()):
+    if curves:
         plot_curves(curves, picture)
     elif picture.exists():
-        print(f"{picture} left as it is: some rows of the table have no learning curve")
+        print(f"{picture} left as it is: no task of the table has its learning curves")
+    if missing:
+        print(f"no learning curves (rows from before they were recorded): {', '.join(missing)}")
     print(markdown(table))
     return 0
 

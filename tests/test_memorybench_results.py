@@ -101,6 +101,16 @@ def test_rows_of_an_earlier_session_are_kept_and_the_random_baseline_joins_the_t
         [50, {"fine_cm_median": 2.0, "memory_decision": 1.0}]]
     assert picture.read_bytes() == b"earlier picture"  # the kept rows predate the curves: the picture stays
     assert "left as it is" in printed
+    assert "no learning curves (rows from before they were recorded): PutBlockBack-v1, ReopenDrawer-v1" in printed
+
+    # Once one task's rows all have curves, the picture shows that task; the others are named.
+    _write(second / "PutBlockBack-v1/eval_sam2act/none/results.json", _closed_loop("PutBlockBack-v1", [False] * 6))
+    _write(second / "PutBlockBack-v1/stage1/summary.json", {"steps": 100, "seconds": 60.0, "steps_per_second": 1.7})
+    (second / "PutBlockBack-v1/stage1/metrics.jsonl").write_text(json.dumps(
+        {"step": 50, "eval/PutBlockBack-v1/fine_cm_median": 3.0, "eval/PutBlockBack-v1/memory_decision": 0.25}) + "\n")
+    assert memorybench.main(["--runs", str(second), "--out", str(out)]) == 0
+    assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "no learning curves (rows from before they were recorded): ReopenDrawer-v1" in capsys.readouterr().out
 
 
 def test_missing_runs_are_one_clear_line(tmp_path, capsys):
