@@ -17,9 +17,9 @@ and ``sam2act_plus``; and the random-pose baseline's closed loop of every task, 
 metrics (``run.eval_every`` on the validation demos) of both stages, per task.
 
 ``make reproduce`` may span several sessions whose ``runs/`` folder is not kept, so a row found in ``<out>.json``
-but not in ``--runs`` is kept (and named on stdout); a row found in ``--runs`` replaces it. The curves picture shows the tasks whose rows have their curves (rows
-written before curves were recorded have none, and are named on stdout); when no task has them, the existing
-picture is left as it is.
+but not in ``--runs`` is kept (and named on stdout); a row found in ``--runs`` replaces it. The curves picture
+shows the tasks whose rows have their curves (rows written before curves were recorded have none, and are named on
+stdout); when no task has them, the existing picture is left as it is.
 """
 from __future__ import annotations
 

@@ -15,7 +15,8 @@ Use a separate ``--out`` for test demos (summary.json describes the last run's r
 
 Re-running is safe: committed episodes are kept, failed seeds are kept as failed (``--retry-failed``
 runs them again), and partial or altered episodes (no commit record, size/hash mismatch) are deleted and
-generated again, as are episodes and failures recorded by other demonstrator code (``demonstrator_version``). Output is deterministic per seed when the demonstrator is (screw motions are; mplib
+generated again, as are episodes and failures recorded by other demonstrator code (``demonstrator_version``).
+Output is deterministic per seed when the demonstrator is (screw motions are; mplib
 0.1.1 does not expose the seeds of its RRT and IK sampling). A demo counts as succeeded when the
 demonstrator returns True and the env's final ``success`` flag agrees; failed demos keep no trajectory.
 """

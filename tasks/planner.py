@@ -20,8 +20,11 @@ from typing import Callable, Sequence
 
 import numpy as np
 import sapien
+import torch
 
 from mani_skill.examples.motionplanning.panda.motionplanner import PandaArmMotionPlanningSolver
+
+from sam2act_ms.models.rotation import quaternion_to_matrix
 
 TOP_DOWN = np.array([0.0, 0.0, -1.0])
 # The Panda's rest arm configuration in TableSceneBuilder (the "home" pose of every episode).
@@ -112,12 +115,12 @@ class ScriptedArm:
             return plan
         model = self.solver.planner.pinocchio_model
         tcp = self.solver.planner.link_name_2_idx[self.solver.planner.move_group]
-        goal_rotation = _rotation(goal_in_base[3:])
+        goal_rotation = _rotation_matrix(goal_in_base[3:])
         q = np.r_[plan["position"][-1], start[7:]]
         for _ in range(END_NEWTON_STEPS):
             model.compute_forward_kinematics(q)
             reached = model.get_link_pose(tcp)
-            rotation = _rotation(reached[3:])
+            rotation = _rotation_matrix(reached[3:])
             turn = rotation.T @ goal_rotation  # near the identity: its skew part is the rotation vector
             error = np.r_[rotation.T @ (goal_in_base[:3] - reached[:3]),
                           0.5 * np.array([turn[2, 1] - turn[1, 2], turn[0, 2] - turn[2, 0], turn[1, 0] - turn[0, 1]])]
@@ -212,8 +215,8 @@ class ScriptedArm:
         self.move(hover(height), ignore_collision=True)
 
 
-def _rotation(quaternion_wxyz: np.ndarray) -> np.ndarray:
-    return sapien.Pose(q=quaternion_wxyz).to_transformation_matrix()[:3, :3]
+def _rotation_matrix(quaternion_wxyz: np.ndarray) -> np.ndarray:
+    return quaternion_to_matrix(torch.from_numpy(np.asarray(quaternion_wxyz, dtype=np.float64))).numpy()
 
 
 def reset_for_demo(env, seed: int, variation: int | None):

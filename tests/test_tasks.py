@@ -201,7 +201,6 @@ def _scene_signature(env_id: str, u) -> np.ndarray:
     return np.concatenate(blocks)
 
 
-
 def _cue_state(traj, kf) -> dict:
     """The recorded state the first memory decision is predicted from (the last undecided keyframe)."""
     return traj.state(int(kf.index[_undecided_keyframes(traj, kf)[-1]]))
@@ -214,6 +213,7 @@ def _signature_spread(env_id: str, u, states) -> float:
         u.set_state_dict(map_nested(state, torch.from_numpy))
         signatures.append(_scene_signature(env_id, u))
     return float(np.ptp(np.stack(signatures), axis=0).max())
+
 
 def test_the_scene_after_the_cue_is_the_same_to_the_millimetre(cue_demos):
     """The scene after the cue at the resolution a network can read (the fine view's pixels are 3.9 mm): the
