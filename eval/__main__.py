@@ -4,7 +4,9 @@
                    [--seed-start 1000000] [--max-keyframes 25] [--perturbation light_color] [--out runs/eval]
 
 Episodes use the test seeds (from 1,000,000; demos are generated from 0). Each finished episode is committed as
-<out>/<setting>/<task>/seed_<seed>.json, so a rerun skips it (when it came from the same checkpoint). Writes
+<out>/<setting>/<task>/seed_<seed>.json, so a rerun skips it (when it came from the same checkpoint); its
+``steps`` trace every policy step: the predicted position, quaternion, gripper and ignore-collision flags, the
+coarse branch's point, whether the planner reached the pose, and the TCP pose the arm got to. Writes
 <out>/<setting>/results.json and results.md (success per task and per variation) and a PNG strip of the front
 camera at every keyframe step of the first episodes of each task.
 """
@@ -170,7 +172,7 @@ def evaluate(checkpoint: str, tasks: list[str] | None, episodes: int, seed_start
             padded = [np.pad(s, ((0, 0), (0, width - s.shape[1]), (0, 0))) for s in strips]
             write_png(gallery, np.concatenate(padded, axis=0))
         summaries[task] = summarize(results)
-        all_rows[task] = [asdict(r) for r in results]
+        all_rows[task] = [{k: v for k, v in asdict(r).items() if k != "steps"} for r in results]  # traces: per seed
     report = {"checkpoint": checkpoint_id, "setting": setting, "seed_start": seed_start,
               "max_keyframes": max_keyframes, "tasks": summaries, "episodes": all_rows}
     write_json_atomic(out_dir / "results.json", report)

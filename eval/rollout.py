@@ -37,6 +37,20 @@ class EpisodeResult:
     planning_failures: int  # predicted poses the planner could not reach (the arm stays; the gripper still acts)
     seconds: float
     subgoals: dict[str, bool] = field(default_factory=dict)  # latched flags of evaluate() at the end
+    steps: list[dict] = field(default_factory=list)  # per policy step: what it predicted, where the gripper got to
+
+
+def _predict(policy: Policy, obs: dict, instruction: str) -> tuple[Any, Any, Any, Any, Any]:
+    """-> position (1, 3), quaternion (1, 4) wxyz, gripper open (1,), ignore collision (1,), and the coarse
+    branch's point (1, 3) or None for a policy without ``predict_keyframe`` (the baselines)."""
+    if hasattr(policy, "predict_keyframe"):
+        p = policy.predict_keyframe(obs, instruction)
+        return p.position, p.quaternion, p.gripper_open, p.ignore_collision, p.coarse_position
+    return (*policy.predict(obs, instruction), None)
+
+
+def _rounded(x: Any) -> list[float]:
+    return np.round(np.asarray(torch.as_tensor(x).detach().cpu(), np.float64).reshape(-1), 4).tolist()
 
 
 class Rollout:
@@ -73,21 +87,28 @@ class Rollout:
         arm = ScriptedArm(self.physics)
         policy.reset()
         failures, steps, gripper_open = 0, 0, True
+        trace: list[dict] = []
         success = False
         for steps in range(1, max_keyframes + 1):
             obs = self.observe()
             if frames is not None:
                 frames.append(obs["sensor_data"]["front"]["rgb"][0].cpu().numpy())
-            position, quaternion, want_open, ignore = policy.predict(obs, instruction)
+            position, quaternion, want_open, ignore, coarse = _predict(policy, obs, instruction)
             pose = sapien.Pose(p=position[0].cpu().numpy().astype(np.float64),
                                q=quaternion[0].cpu().numpy().astype(np.float64))
+            planned = True
             try:
                 arm.move(pose, ignore_collision=bool(ignore[0]))
             except PlanningFailed:
                 failures += 1
+                planned = False
             if bool(want_open[0]) != gripper_open:
                 arm.open_gripper() if bool(want_open[0]) else arm.close_gripper()
                 gripper_open = bool(want_open[0])
+            trace.append({"position": _rounded(position[0]), "quaternion": _rounded(quaternion[0]),
+                          "coarse_position": None if coarse is None else _rounded(coarse[0]),
+                          "gripper_open": bool(want_open[0]), "ignore_collision": bool(ignore[0]),
+                          "planned": planned, "reached_tcp_pose": _rounded(task.agent.tcp.pose.raw_pose[0])})
             if bool(task.evaluate()["success"][0]):
                 success = True
                 break
@@ -95,7 +116,7 @@ class Rollout:
             frames.append(self.observe()["sensor_data"]["front"]["rgb"][0].cpu().numpy())
         flags = {k: bool(v[0]) for k, v in task.evaluate().items() if torch.is_tensor(v) and v.dtype == torch.bool}
         return EpisodeResult(self.env_id, seed, int(task.variation[0]), success, steps, failures,
-                             round(time.perf_counter() - start, 2), flags)
+                             round(time.perf_counter() - start, 2), flags, trace)
 
     def close(self) -> None:
         self.physics.close()

@@ -56,6 +56,13 @@ def test_demo_keyframes_executed_closed_loop_solve_the_task(memorybench_demos, t
     assert result.keyframes == len(episode.keyframes) and oracle.resets == 1
     assert result.variation == episode.meta["variation"]
     assert len(frames) == result.keyframes + 1
+    # The record traces every step: the predicted pose, and the TCP pose the arm got to (the planner lands on it).
+    assert len(result.steps) == result.keyframes
+    predicted = np.array([s["position"] for s in result.steps])
+    reached = np.array([s["reached_tcp_pose"] for s in result.steps])
+    np.testing.assert_allclose(predicted, episode.keyframes.tcp_pose[:, :3], atol=1e-4)
+    assert np.linalg.norm(reached[:, :3] - predicted, axis=1).max() < 0.005  # contacts (drawer, button) push back
+    assert all(s["planned"] and s["coarse_position"] is None for s in result.steps)
     # The executor observes after the gripper has acted; training saw the chain states (state 0, then every
     # keyframe but the last): the fingers, hence the proprio, must be the same there.
     chain = np.r_[0, episode.keyframes.index[:-1]]
@@ -105,6 +112,9 @@ def test_eval_cli_writes_results_and_resumes(checkpoint, tmp_path, capsys):
     assert (out / "none/gallery_ReopenDrawer-v1.png").stat().st_size > 0
     assert (out / "none/results.md").read_text().startswith("Setting `none`")
     records = sorted((out / "none/ReopenDrawer-v1").glob("seed_*.json"))
+    result = json.loads(records[0].read_text())["result"]  # the per-seed record has the trace, results.json not
+    assert len(result["steps"]) == result["keyframes"] and "steps" not in report["episodes"]["ReopenDrawer-v1"][0]
+    assert all(len(s["coarse_position"]) == 3 and len(s["quaternion"]) == 4 for s in result["steps"])
     stamps = [p.stat().st_mtime_ns for p in records]
     assert eval_cli.main(argv) == 0  # every episode is committed: nothing runs again
     assert [p.stat().st_mtime_ns for p in records] == stamps
