@@ -10,7 +10,8 @@ and ``sam2act_plus``; and the random-pose baseline's closed loop of every task, 
 
     {"<task id>": {"sam2act": {"success": 0.0-1.0, "memory_decision": 0.0-1.0, "episodes": N, "per_variation": {..},
                                "subgoals": {name: share of episodes}, "open_loop": {..},
-                               "training": {"steps", "seconds", "steps_per_second", "curve": [[step, {..}], ..]}},
+                               "training": {"steps", "seconds", "steps_per_second", "augment": {..},
+                                            "curve": [[step, {..}], ..]}},
                    "sam2act_plus": {...}, "random": {...}}, ...}
 
 ``<out>.md``: the same as a table beside the paper's numbers, and ``<out>_curves.png``: the in-training open-loop
@@ -29,6 +30,7 @@ import sys
 from pathlib import Path
 
 from sam2act_ms.utils.cli import InputError, input_errors, make_parser
+from sam2act_ms.utils.config import load_yaml
 from sam2act_ms.utils.io import write_bytes_atomic, write_json_atomic
 
 POLICIES = {"sam2act": "stage1", "sam2act_plus": "stage2"}
@@ -82,6 +84,9 @@ def policy_row(task_dir: Path, task: str, policy: str) -> dict | None:
     train = _read(task_dir / POLICIES[policy] / "summary.json")
     if train is not None:
         row["training"] = {k: train.get(k) for k in ("steps", "seconds", "steps_per_second")}
+        config = task_dir / POLICIES[policy] / "config.yaml"
+        if config.is_file():  # the SE(3) augmentation the stage trained with (the one setting the tasks differ in)
+            row["training"]["augment"] = load_yaml(config).get("augment")
         row["training"]["curve"] = learning_curve(task_dir / POLICIES[policy] / "metrics.jsonl", task)
     return row
 

@@ -38,6 +38,7 @@ def test_the_table_puts_both_policies_side_by_side(tmp_path, capsys):
     _write(runs / task / "offline_sam2act/offline.json", _offline(task, 0.3333))
     _write(runs / task / "offline_sam2act_plus/offline.json", _offline(task, 1.0))
     _write(runs / task / "stage1/summary.json", {"steps": 3000, "seconds": 2700.0, "steps_per_second": 1.1})
+    (runs / task / "stage1/config.yaml").write_text("augment:\n  enabled: true\n  yaw_range_deg: 0.0\n")
     (runs / task / "stage1/metrics.jsonl").write_text("\n".join(json.dumps(line) for line in [
         {"step": 10, "train/loss": 3.0},
         {"step": 500, f"eval/{task}/fine_cm_median": 3.4, f"eval/{task}/memory_decision": 0.33},
@@ -52,6 +53,7 @@ def test_the_table_puts_both_policies_side_by_side(tmp_path, capsys):
     assert plain["memory_decision"] == 0.3333 and plus["memory_decision"] == 1.0
     assert plain["subgoals"] == {"closed": 1.0, "button_pressed": 1.0, "reopened": pytest.approx(2 / 6, abs=1e-4)}
     assert plain["training"]["steps"] == 3000 and plus["training"] is None
+    assert plain["training"]["augment"] == {"enabled": True, "yaw_range_deg": 0.0}  # from the run's config.yaml
     md = (tmp_path / "results/memorybench_cpu.md").read_text()
     assert "| ReopenDrawer-v1 | SAM2Act+ | **100** (6/6) (84) |" in md and "(48)" in md
     assert "SAM2Act+" in capsys.readouterr().out
