@@ -16,7 +16,7 @@ VAL_EPISODES=${REPRO_VAL_EPISODES:-9}            # in-training open-loop metrics
 TEST_EPISODES=${REPRO_TEST_EPISODES:-30}         # measured only: seeds from 1000000, variations cycled
 STAGE1_STEPS=${REPRO_STAGE1_STEPS:-3000}
 STAGE2_STEPS=${REPRO_STAGE2_STEPS:-1000}
-STAGE1_YAW_DEG=${REPRO_STAGE1_YAW_DEG:-45}       # stage-1 SE(3) augmentation: yaw range in degrees (RVT-2: 45)
+AUGMENT_YAW_DEG=${REPRO_AUGMENT_YAW_DEG:-45}     # yaw range (degrees) of the SE(3) augmentation, both stages (RVT-2: 45)
 EVAL_EVERY=${REPRO_EVAL_EVERY:-500}
 STAGE2_AUGMENT=${REPRO_STAGE2_AUGMENT:-false}    # one SE(3) draw per window (PutBlockBack needs it, see README)
 WORKERS=${REPRO_WORKERS:-1}
@@ -34,7 +34,7 @@ if [ "$STAGE1_EPISODES" -lt "$TRAIN_EPISODES" ]; then
     STAGE1_DATA=(data.replay="$DATA/replay/$TASK-first$STAGE1_EPISODES" data.episodes_per_task="$STAGE1_EPISODES")
 fi
 $PY -m trainer.stage1 --config configs/train/stage1_cpu.yaml "${COMMON[@]}" "${STAGE1_DATA[@]}" \
-    run.dir="$OUT/stage1" run.steps="$STAGE1_STEPS" augment.yaw_range_deg="$STAGE1_YAW_DEG"
+    run.dir="$OUT/stage1" run.steps="$STAGE1_STEPS" augment.yaw_range_deg="$AUGMENT_YAW_DEG"
 # A window is unrolled step by step through small convolutions that one thread runs nearly as fast as two, so on a
 # CPU two single-threaded processes train about 1.4x the windows per second of one two-threaded process.
 STAGE2=("$PY" -m trainer.stage2)
@@ -44,7 +44,8 @@ if [ "$STAGE2_PROCS" -gt 1 ]; then
 fi
 "${STAGE2[@]}" --config configs/train/stage2_cpu.yaml "${COMMON[@]}" data.replay="$DATA/replay/$TASK" \
     run.dir="$OUT/stage2" run.steps="$STAGE2_STEPS" windows="$STAGE2_PROCS" \
-    init="$OUT/stage1/checkpoints/last.pt" augment.enabled="$STAGE2_AUGMENT" augment.per_window=true
+    init="$OUT/stage1/checkpoints/last.pt" augment.enabled="$STAGE2_AUGMENT" augment.per_window=true \
+    augment.yaw_range_deg="$AUGMENT_YAW_DEG"
 
 for policy in sam2act:stage1 sam2act_plus:stage2; do
     name=${policy%%:*}
