@@ -37,7 +37,7 @@ demo: setup
 reproduce: setup
 	REPRO_STAGE1_STEPS=3000 REPRO_STAGE2_STEPS=1000 bash scripts/reproduce_task.sh ReopenDrawer-v1
 	REPRO_TRAIN_EPISODES=100 REPRO_STAGE1_EPISODES=20 REPRO_STAGE1_STEPS=2000 REPRO_STAGE2_STEPS=1500 \
-		REPRO_STAGE2_AUGMENT=true REPRO_AUGMENT_YAW_DEG=0 bash scripts/reproduce_task.sh PutBlockBack-v1
+		REPRO_STAGE2_AUGMENT=true bash scripts/reproduce_task.sh PutBlockBack-v1
 	REPRO_STAGE1_STEPS=4000 REPRO_STAGE2_STEPS=700 REPRO_STAGE2_PROCS=2 REPRO_AUGMENT_YAW_DEG=0 \
 		bash scripts/reproduce_task.sh RearrangeBlock-v1
 	$(PY) -m eval --checkpoint random --tasks ReopenDrawer-v1 PutBlockBack-v1 RearrangeBlock-v1 --episodes 30 \
