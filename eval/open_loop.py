@@ -157,7 +157,7 @@ def memory_decision_correct(prediction: np.ndarray, label: np.ndarray, anchors: 
     return bool(distances[variation] < others.min())
 
 
-def _predict(policy: Any, obs: dict, instruction: str) -> tuple[np.ndarray, np.ndarray, bool, bool, np.ndarray]:
+def predict_step(policy: Any, obs: dict, instruction: str) -> tuple[np.ndarray, np.ndarray, bool, bool, np.ndarray]:
     """-> fine position (3,), quaternion (4,), gripper open, ignore collision, coarse position (3,) (nan when the
     policy has no ``predict_keyframe``)."""
     if hasattr(policy, "predict_keyframe"):
@@ -196,7 +196,7 @@ def episode_steps(policy: Any, episode: Episode, device: torch.device | str = "c
         decision = not isinstance(memory, str) and memory[0].any() and k == int(np.argmax(memory[0]))
         if decision and clear_memory_at_decision:
             policy.bank.clear()
-        position, quaternion, gripper, collision, coarse = _predict(
+        position, quaternion, gripper, collision, coarse = predict_step(
             policy, batched_observation(episode.observation(int(t)), device), instruction)
         label = np.asarray(kf.tcp_pose[k], np.float64)
         correct = memory_decision_correct(position, label[:3], memory[1], memory[2]) if decision else None

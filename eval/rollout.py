@@ -18,6 +18,7 @@ import sapien
 import torch
 
 import tasks  # noqa: F401  (registers the task pack)
+from eval.open_loop import predict_step
 from sam2act_ms.models.policy import SAM2ActPolicy
 from sam2act_ms.models.sam2act_plus import SAM2ActPlus
 from tasks.planner import PlanningFailed, ScriptedArm
@@ -38,15 +39,6 @@ class EpisodeResult:
     seconds: float
     subgoals: dict[str, bool] = field(default_factory=dict)  # latched flags of evaluate() at the end
     steps: list[dict] = field(default_factory=list)  # per policy step: what it predicted, where the gripper got to
-
-
-def _predict(policy: Policy, obs: dict, instruction: str) -> tuple[Any, Any, Any, Any, Any]:
-    """-> position (1, 3), quaternion (1, 4) wxyz, gripper open (1,), ignore collision (1,), and the coarse
-    branch's point (1, 3) or None for a policy without ``predict_keyframe`` (the baselines)."""
-    if hasattr(policy, "predict_keyframe"):
-        p = policy.predict_keyframe(obs, instruction)
-        return p.position, p.quaternion, p.gripper_open, p.ignore_collision, p.coarse_position
-    return (*policy.predict(obs, instruction), None)
 
 
 def _rounded(x: Any) -> list[float]:
@@ -93,22 +85,20 @@ class Rollout:
             obs = self.observe()
             if frames is not None:
                 frames.append(obs["sensor_data"]["front"]["rgb"][0].cpu().numpy())
-            position, quaternion, want_open, ignore, coarse = _predict(policy, obs, instruction)
-            pose = sapien.Pose(p=position[0].cpu().numpy().astype(np.float64),
-                               q=quaternion[0].cpu().numpy().astype(np.float64))
+            position, quaternion, want_open, ignore, coarse = predict_step(policy, obs, instruction)
             planned = True
             try:
-                arm.move(pose, ignore_collision=bool(ignore[0]))
+                arm.move(sapien.Pose(p=position, q=quaternion), ignore_collision=ignore)
             except PlanningFailed:
                 failures += 1
                 planned = False
-            if bool(want_open[0]) != gripper_open:
-                arm.open_gripper() if bool(want_open[0]) else arm.close_gripper()
-                gripper_open = bool(want_open[0])
-            trace.append({"position": _rounded(position[0]), "quaternion": _rounded(quaternion[0]),
-                          "coarse_position": None if coarse is None else _rounded(coarse[0]),
-                          "gripper_open": bool(want_open[0]), "ignore_collision": bool(ignore[0]),
-                          "planned": planned, "reached_tcp_pose": _rounded(task.agent.tcp.pose.raw_pose[0])})
+            if want_open != gripper_open:
+                arm.open_gripper() if want_open else arm.close_gripper()
+                gripper_open = want_open
+            trace.append({"position": _rounded(position), "quaternion": _rounded(quaternion),
+                          "coarse_position": None if np.isnan(coarse).any() else _rounded(coarse),
+                          "gripper_open": want_open, "ignore_collision": ignore, "planned": planned,
+                          "reached_tcp_pose": _rounded(task.agent.tcp.pose.raw_pose[0])})
             if bool(task.evaluate()["success"][0]):
                 success = True
                 break
