@@ -51,6 +51,7 @@ bench: setup
 	$(PY) -m benchmarks.env_steps
 	$(PY) -m benchmarks.renderer
 	$(PY) -m benchmarks.models
+	$(PY) -m benchmarks.variation_signature
 	@for r in data/memorybench/replay/ReopenDrawer-v1 data/demo/replay/ReopenDrawer-v1; do \
 		if [ -d $$r ]; then $(PY) -m trainer.bench --replay $$r; exit $$?; fi; \
 	done; echo "trainer.bench: no ReopenDrawer replay yet (run make demo or make reproduce first)"

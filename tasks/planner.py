@@ -31,6 +31,11 @@ TOP_DOWN = np.array([0.0, 0.0, -1.0])
 REST_QPOS = np.array([0.0, np.pi / 8, 0.0, -np.pi * 5 / 8, 0.0, np.pi * 3 / 4, np.pi / 4])
 END_TOLERANCE = 1e-5  # m and rad: how close a plan's last configuration puts the TCP to its goal
 END_NEWTON_STEPS = 10
+# The joint PD controller lags its target by up to ~1e-3 rad at the end of a motion, by an amount that depends on the
+# path. The arm is held on its target until it is this close (rad) before a gripper toggle or after going home, so
+# that lag (the variation's path) is not frozen into a grasp or into the configuration the cue is given from.
+SETTLE_TOLERANCE = 2e-5  # the loaded arm comes to rest 1.6e-5 rad off its target
+MAX_SETTLE_STEPS = 100
 
 
 class PlanningFailed(RuntimeError):
@@ -52,6 +57,10 @@ class ScriptedArm:
         )
         self._annotate = getattr(env, "set_ignore_collision", None)
         self._annotate_memory = getattr(env, "set_memory_decision", None)
+        self._target = self._arm_qpos()  # the arm joint target last commanded
+
+    def _arm_qpos(self) -> np.ndarray:
+        return self.solver.robot.get_qpos()[0, :7].cpu().numpy()
 
     def _mark(self, ignore_collision: bool) -> None:
         if self._annotate is not None:
@@ -90,6 +99,16 @@ class ScriptedArm:
         self._mark(ignore_collision)
         if len(plan["position"]):  # an empty plan: the arm is already there (ManiSkill's follow_path would crash)
             self.solver.follow_path(plan, refine_steps=refine_steps)
+            self._target = np.asarray(plan["position"][-1][:7], dtype=float)
+
+    def settle(self) -> int:
+        """Hold the last joint target until the arm is within ``SETTLE_TOLERANCE`` of it (at most
+        ``MAX_SETTLE_STEPS`` control steps); returns the steps taken."""
+        for step in range(MAX_SETTLE_STEPS):
+            if np.abs(self._arm_qpos() - self._target).max() < SETTLE_TOLERANCE:
+                return step
+            self.env.step(np.hstack([self._target, self.solver.gripper_state]))
+        return MAX_SETTLE_STEPS
 
     def _screw(self, pose: sapien.Pose, start: np.ndarray) -> dict | None:
         planning_pose = self.solver._transform_pose_for_planning(pose)
@@ -149,23 +168,28 @@ class ScriptedArm:
             note(str(error))
         return False
 
-    def go_home(self, max_joint_speed: float = 1.0, settle_steps: int = 5) -> None:
-        """Move the arm back to its rest configuration by smooth joint-space interpolation (free-space motion)."""
+    def go_home(self, max_joint_speed: float = 1.0) -> None:
+        """Move the arm back to its rest configuration by smooth joint-space interpolation (free-space motion) and
+        settle there, so it rests in the same configuration whatever it did before."""
         self._mark(False)
-        start = self.solver.robot.get_qpos()[0, :7].cpu().numpy()
+        start = self._arm_qpos()
         dt = self.base_env.control_timestep
         n = max(int(np.ceil(np.abs(REST_QPOS - start).max() / (max_joint_speed * dt))), 1)
-        for i in range(1, n + settle_steps + 1):
-            s = min(i / n, 1.0)
+        for i in range(1, n + 1):
+            s = i / n
             s = s * s * (3.0 - 2.0 * s)  # smoothstep: zero velocity at both ends
             self.env.step(np.hstack([start + s * (REST_QPOS - start), self.solver.gripper_state]))
+        self._target = REST_QPOS.copy()
+        self.settle()
 
     def open_gripper(self) -> None:
         self._mark(False)
+        self.settle()
         self.solver.open_gripper()
 
     def close_gripper(self) -> None:
         self._mark(False)
+        self.settle()
         self.solver.close_gripper()
 
     def grasp_pose(self, approaching, closing, center) -> sapien.Pose:

@@ -7,7 +7,7 @@ import pytest
 import torch
 
 import tasks  # noqa: F401  (registers the tasks)
-from tasks.planner import PlanningFailed, ScriptedArm
+from tasks.planner import REST_QPOS, SETTLE_TOLERANCE, PlanningFailed, ScriptedArm
 
 
 @pytest.mark.parametrize("goal_xyz", [(0.02, 0.24, 0.05), (0.02, -0.04, 0.05), (-0.1, 0.1, 0.2), (0.1, -0.15, 0.1)])
@@ -49,4 +49,19 @@ def test_a_planner_error_is_a_planning_failure(monkeypatch):
     monkeypatch.setattr(arm.solver.planner, "plan_screw", degenerate)
     with pytest.raises(PlanningFailed, match="no plan to pose"):
         arm.move(arm.top_down_pose(np.array([0.0, -0.1, 0.2])))
+    env.close()
+
+
+@pytest.mark.parametrize("goal_xyz", [(0.15, 0.1, 0.02), (-0.11, 0.1, 0.02)])
+def test_the_arm_comes_home_to_the_same_configuration_from_anywhere(goal_xyz):
+    """The cue is given from the rest configuration: going home must end there whatever the arm did before. The
+    joint controller lags its target (a few settle steps left it up to 4e-4 rad off, by an amount that depends on
+    the path); ``go_home`` holds the target until the arm is within ``SETTLE_TOLERANCE``."""
+    env = gym.make("PutBlockBack-v1", obs_mode="none", render_backend="none", control_mode="pd_joint_pos")
+    env.reset(seed=0)
+    arm = ScriptedArm(env)
+    arm.move(arm.top_down_pose(np.array(goal_xyz)))
+    arm.go_home()
+    qpos = env.unwrapped.agent.robot.get_qpos()[0, :7].numpy()
+    assert np.abs(qpos - REST_QPOS).max() < 2 * SETTLE_TOLERANCE, (goal_xyz, qpos - REST_QPOS)
     env.close()

@@ -177,7 +177,9 @@ def _undecided_keyframes(traj, kf) -> np.ndarray:
 
 def test_the_robot_at_the_cue_is_the_same_in_every_variation(cue_demos):
     """A memoryless policy sees the arm in every camera and reads its proprio: from the cue until the memory
-    decision neither may depend on the variation (joints within 0.05 rad, the same keyframe count = proprio time)."""
+    decision neither may depend on the variation (the same keyframe count = proprio time; joints within 2e-3 rad,
+    fingers within 0.1 mm: the arm settles on its target before going on, measured 1e-4 rad; before, it lagged
+    its target by up to 3e-3 rad, differently per variation)."""
     env_id, demos = cue_demos
     for seed, runs in demos.items():
         undecided = [_undecided_keyframes(traj, kf) for traj, kf in runs]
@@ -185,7 +187,7 @@ def test_the_robot_at_the_cue_is_the_same_in_every_variation(cue_demos):
         for pos in undecided[0]:
             qpos = np.stack([traj.qpos[kf.index[pos]] for traj, kf in runs])
             spread = np.ptp(qpos, axis=0)
-            assert spread[:7].max() < 0.05 and spread[7:].max() < 0.005, (env_id, seed, pos, spread.round(3))
+            assert spread[:7].max() < 2e-3 and spread[7:].max() < 1e-4, (env_id, seed, pos, spread)
     if env_id != "RearrangeBlock-v1":  # there the cue observation is the one the decision is made from
         assert all(len(_undecided_keyframes(*runs[0])) >= 2 for runs in demos.values())
 

@@ -1,7 +1,8 @@
 """PutBlockBack-v1: move the block from its colour patch to the centre, press the button, then put it back.
 
 Once the block sits at the centre, nothing in the scene says which of the four patches it came from.
-Variations: which of the four patches holds the block at the start.
+Variations: which of the four patches holds the block at the start (placed up to ``START_JITTER`` off the patch
+centre in x and y, drawn per seed; the same offset in every variation of a seed).
 Success: latched ``left_patch``, ``at_center`` and ``button_pressed`` (each polled at every physics step), and at
 the end the block rests on its original patch and is not grasped.
 """
@@ -25,6 +26,11 @@ PATCH_XY = (
 PATCH_COLORS = ((0.85, 0.15, 0.15, 1), (0.15, 0.65, 0.2, 1), (0.15, 0.3, 0.85, 1), (0.9, 0.8, 0.1, 1))
 CENTER_COLOR = (0.75, 0.75, 0.75, 1)
 BLOCK_COLOR = (0.95, 0.5, 0.05, 1)
+# Per-seed offset (m, x and y) of the block from its patch centre at the start. With none, every demo of a variation
+# was the same demo. It also varies the pinch grasp's outcome: the Panda's fingers leave a pinched block 0.2 mm to
+# one side of the jaws and turned 0.2 degrees, or the mirror of that, chosen by the arm's approach; on patches 1 and 3
+# the offset varies the choice from seed to seed, on patches 0 and 2 it does not (measured on 8 seeds; README).
+START_JITTER = 0.01
 
 
 @register_env("PutBlockBack-v1", max_episode_steps=1200)
@@ -41,7 +47,10 @@ class PutBlockBackEnv(MemoryBenchEnv):
         self.block = build_block(self.scene, "block", BLOCK_COLOR, PATCH_XY[0], self.block_half("block"))
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
-        place_blocks(self.block, self.start_patch_xy()[env_idx], self.block_half("block"))
+        rng = self._batched_episode_rng[env_idx]
+        offset = torch.stack([torch.as_tensor(rng.uniform(-START_JITTER, START_JITTER), dtype=torch.float32)
+                              .reshape(len(env_idx)) for _ in range(2)], dim=1).to(self.device)
+        place_blocks(self.block, self.start_patch_xy()[env_idx] + offset, self.block_half("block"))
 
     def start_patch_xy(self) -> torch.Tensor:
         """(num_envs, 2) xy of the patch the block started on."""

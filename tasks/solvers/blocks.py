@@ -47,7 +47,7 @@ def solve_put_block_back(env, seed: int, variation: int | None = None) -> bool:
     try:
         start, center = _xy(task.start_patch_xy()), _xy(task.center_xy())
         half = task.block_half("block")
-        pick_and_place(arm, start, center, block_half=half)
+        pick_and_place(arm, _xy(task.block.pose.p), center, block_half=half)
         press_button(arm)
         # Grasp the block where it was put, the centre spot, not where it came to rest a few millimetres off it: the
         # offset depends on the path it came by (the variation), and the arm's motion must not show it.

@@ -1,0 +1,136 @@
+"""How much of the variation a memoryless policy could read off the state it decides from.
+
+    python -m benchmarks.variation_signature [--tasks ID ...] [--seeds 8] [--seed-start 0]
+
+For every MemoryBench task, the demonstrator runs every variation of ``--seeds`` seeds (state only). At the
+observation the first memory decision is predicted from (the keyframe before the first motion whose goal depends
+on the variation), it records the state a policy sees through its cameras and proprio: the pose of every movable
+object and the robot's joints. It prints, per task,
+
+* the leave-one-seed-out accuracy of a nearest-centroid classifier of the variation on those numbers
+  (standardized), next to chance: near chance, the state carries no usable trace of the variation; well above,
+  it does, however small the differences;
+* the features whose per-variation means differ most against their spread within a variation (position in mm,
+  orientation in degrees, joints in mrad; those whose means spread by less than ``--floor`` are left out): what
+  the trace is.
+
+Training seeds by default (from 0); nothing here is tuned on test seeds. Numbers, no assertions.
+"""
+from __future__ import annotations
+
+import argparse
+
+import gymnasium as gym
+import numpy as np
+from tqdm import tqdm
+
+import tasks  # noqa: F401  (registers the task pack)
+from sam2act_ms.data.episode import Keyframes
+from tasks.memorybench import MEMORYBENCH_TASKS
+from tasks.recording.recorder import DemoRecorder
+from tasks.solvers.registry import get_demonstrator
+
+
+def decision_state(traj, keyframes: Keyframes) -> int:
+    """State index of the observation the first memory decision is predicted from."""
+    decisions = np.flatnonzero(keyframes.memory_decision)
+    if not len(decisions):
+        raise ValueError(f"seed {traj.seed}: no memory decision in the demo")
+    first = int(decisions[0])
+    return 0 if first == 0 else int(keyframes.index[first - 1])
+
+
+def _quaternion_degrees(q: np.ndarray) -> np.ndarray:
+    """(N, 4) wxyz near the identity -> (N, 3) rotation vector in degrees (small-angle: 2 * xyz, sign of w)."""
+    return np.degrees(2.0 * q[:, 1:] * np.sign(q[:, :1] + 1e-12))
+
+
+def features(traj, t: int) -> dict[str, np.ndarray]:
+    """Named feature groups at state ``t``: every actor's position (mm) and orientation (deg), robot joints (mrad)."""
+    out = {}
+    for name, state in traj.env_states.get("actors", {}).items():
+        pose = np.asarray(state[t][:7], dtype=float)
+        out[f"{name} xyz mm"] = pose[:3] * 1000.0
+        out[f"{name} rot deg"] = _quaternion_degrees(pose[None, 3:7])[0]
+    out["robot joints mrad"] = np.asarray(traj.qpos[t], dtype=float) * 1000.0
+    return out
+
+
+def collect(env_id: str, seeds: list[int]) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
+    env = DemoRecorder(gym.make(env_id, obs_mode="state_dict", render_backend="none", control_mode="pd_joint_pos"))
+    solve = get_demonstrator(env_id)
+    variations = env.unwrapped.NUM_VARIATIONS
+    rows: dict[str, list[np.ndarray]] = {}
+    labels, seed_of = [], []
+    for seed in tqdm(seeds, desc=env_id, unit="seed"):
+        for v in range(variations):
+            if not solve(env, seed, v):
+                continue
+            traj = env.trajectory()
+            t = decision_state(traj, Keyframes.from_trajectory(traj))
+            for name, value in features(traj, t).items():
+                rows.setdefault(name, []).append(value)
+            labels.append(v)
+            seed_of.append(seed)
+    env.close()
+    return {k: np.stack(v) for k, v in rows.items()}, np.asarray(labels), np.asarray(seed_of)
+
+
+def nearest_centroid_accuracy(x: np.ndarray, y: np.ndarray, groups: np.ndarray) -> float:
+    """Leave-one-group-out accuracy of the nearest (standardized) class centroid."""
+    keep = x.std(0) > 1e-9
+    z = (x[:, keep] - x[:, keep].mean(0)) / x[:, keep].std(0)
+    classes = np.unique(y)
+    correct = 0
+    for g in np.unique(groups):
+        train, test = groups != g, groups == g
+        centroids = np.stack([z[train & (y == c)].mean(0) for c in classes])
+        predicted = classes[np.argmin(((z[test][:, None] - centroids[None]) ** 2).sum(-1), axis=1)]
+        correct += int((predicted == y[test]).sum())
+    return correct / len(y)
+
+
+def signature_rows(groups: dict[str, np.ndarray], y: np.ndarray, top: int,
+                   floor: float) -> list[tuple[str, float, float]]:
+    """(feature, spread of the per-variation means, pooled within-variation std), largest ratio first, of the
+    features whose means spread by at least ``floor`` (in their unit: mm, degrees, mrad)."""
+    rows = []
+    for name, values in groups.items():
+        for i in range(values.shape[1]):
+            column = values[:, i]
+            means = np.array([column[y == c].mean() for c in np.unique(y)])
+            within = float(np.sqrt(np.mean([column[y == c].var() for c in np.unique(y)])))
+            spread = float(np.ptp(means))
+            if spread >= floor:
+                rows.append((f"{name}[{i}]", spread, within))
+    rows.sort(key=lambda r: r[1] / (r[2] + 1e-9), reverse=True)
+    return rows[:top]
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--tasks", nargs="+", default=list(MEMORYBENCH_TASKS), choices=list(MEMORYBENCH_TASKS))
+    parser.add_argument("--seeds", type=int, default=8, help="seeds per task (at least 2)")
+    parser.add_argument("--seed-start", type=int, default=0)
+    parser.add_argument("--top", type=int, default=5, help="features listed per task")
+    parser.add_argument("--floor", type=float, default=0.05,
+                        help="list only features whose per-variation means spread by this much (mm, deg, mrad)")
+    args = parser.parse_args(argv)
+    if args.seeds < 2:
+        parser.error(f"--seeds must be at least 2 (leave-one-seed-out), got {args.seeds}")
+    seeds = list(range(args.seed_start, args.seed_start + args.seeds))
+    lines = ["| task | demos | nearest-centroid accuracy (chance) | largest per-variation differences: spread of "
+             "the means / std within a variation |", "|---|---|---|---|"]
+    for env_id in args.tasks:
+        groups, y, seed_of = collect(env_id, seeds)
+        x = np.concatenate(list(groups.values()), axis=1)
+        accuracy = nearest_centroid_accuracy(x, y, seed_of)
+        chance = 1.0 / len(np.unique(y))
+        top = "; ".join(f"{name} {spread:.3g} / {within:.3g}" for name, spread, within in
+                        signature_rows(groups, y, args.top, args.floor))
+        lines.append(f"| {env_id} | {len(y)} | {accuracy:.2f} ({chance:.2f}) | {top} |")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
