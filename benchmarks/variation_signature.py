@@ -7,12 +7,13 @@ observation the first memory decision is predicted from (the keyframe before the
 on the variation), it records the state a policy sees through its cameras and proprio: the pose of every movable
 object and the robot's joints. It prints, per task,
 
-* the leave-one-seed-out accuracy of a nearest-centroid classifier of the variation on those numbers
-  (standardized), next to chance: near chance, the state carries no usable trace of the variation; well above,
-  it does, however small the differences;
-* the features whose per-variation means differ most against their spread within a variation (position in mm,
-  orientation in degrees, joints in mrad; those whose means spread by less than ``--floor`` are left out): what
-  the trace is.
+* the leave-one-seed-out accuracy of a nearest-centroid classifier of the variation on the features whose
+  per-variation means spread by at least ``--floor`` (mm, degrees, mrad; the standardization would otherwise make
+  a 1e-6 difference decisive), next to chance. It says whether the state carries a trace of the variation above
+  that floor, the same from seed to seed: an upper bound on what a memoryless policy could use, not a prediction
+  (SAM2Act used a 0.3 mm / 1 degree trace on PutBlockBack's old demos, not a 0.2 mm one on RearrangeBlock's);
+  Objects that look alike (RearrangeBlock's two blocks) are compared as a set;
+* the features whose per-variation means differ most against their spread within a variation: what the trace is.
 
 Training seeds by default (from 0); nothing here is tuned on test seeds. Numbers, no assertions.
 """
@@ -45,13 +46,26 @@ def _quaternion_degrees(q: np.ndarray) -> np.ndarray:
     return np.degrees(2.0 * q[:, 1:] * np.sign(q[:, :1] + 1e-12))
 
 
-def features(traj, t: int) -> dict[str, np.ndarray]:
-    """Named feature groups at state ``t``: every actor's position (mm) and orientation (deg), robot joints (mrad)."""
+# Objects a camera cannot tell apart (same shape and colour): compared as a set, sorted by y (as the memory-property
+# test does), so that which one is which does not count as a difference.
+LOOK_ALIKE = {"RearrangeBlock-v1": ("patch_block", "center_block")}
+
+
+def features(env_id: str, traj, t: int) -> dict[str, np.ndarray]:
+    """Named feature groups at state ``t``: every actor's position (mm) and orientation (deg), every other
+    articulation's joints (mm or mrad: drawers, the button) and the robot's joints (mrad)."""
+    actors = {name: np.asarray(state[t][:7], dtype=float) for name, state in traj.env_states.get("actors", {}).items()}
+    alike = [name for name in LOOK_ALIKE.get(env_id, ()) if name in actors]
+    for k, pose in enumerate(sorted((actors.pop(name) for name in alike), key=lambda pose: (pose[1], pose[0]))):
+        actors[f"look-alike {k} (by y)"] = pose
     out = {}
-    for name, state in traj.env_states.get("actors", {}).items():
-        pose = np.asarray(state[t][:7], dtype=float)
+    for name, pose in actors.items():
         out[f"{name} xyz mm"] = pose[:3] * 1000.0
         out[f"{name} rot deg"] = _quaternion_degrees(pose[None, 3:7])[0]
+    for name, state in traj.env_states.get("articulations", {}).items():
+        dof = (len(state[t]) - 13) // 2  # root pose (7) and velocities (6), then qpos and qvel
+        if name != "panda" and dof > 0:
+            out[f"{name} joints"] = np.asarray(state[t][13:13 + dof], dtype=float) * 1000.0
     out["robot joints mrad"] = np.asarray(traj.qpos[t], dtype=float) * 1000.0
     return out
 
@@ -68,7 +82,7 @@ def collect(env_id: str, seeds: list[int]) -> tuple[dict[str, np.ndarray], np.nd
                 continue
             traj = env.trajectory()
             t = decision_state(traj, Keyframes.from_trajectory(traj))
-            for name, value in features(traj, t).items():
+            for name, value in features(env_id, traj, t).items():
                 rows.setdefault(name, []).append(value)
             labels.append(v)
             seed_of.append(seed)
@@ -90,21 +104,17 @@ def nearest_centroid_accuracy(x: np.ndarray, y: np.ndarray, groups: np.ndarray) 
     return correct / len(y)
 
 
-def signature_rows(groups: dict[str, np.ndarray], y: np.ndarray, top: int,
-                   floor: float) -> list[tuple[str, float, float]]:
-    """(feature, spread of the per-variation means, pooled within-variation std), largest ratio first, of the
-    features whose means spread by at least ``floor`` (in their unit: mm, degrees, mrad)."""
-    rows = []
+def feature_stats(groups: dict[str, np.ndarray], y: np.ndarray) -> list[tuple[str, np.ndarray, float, float]]:
+    """(feature, column, spread of the per-variation means, pooled within-variation std) for every feature."""
+    classes = np.unique(y)
+    stats = []
     for name, values in groups.items():
         for i in range(values.shape[1]):
             column = values[:, i]
-            means = np.array([column[y == c].mean() for c in np.unique(y)])
-            within = float(np.sqrt(np.mean([column[y == c].var() for c in np.unique(y)])))
-            spread = float(np.ptp(means))
-            if spread >= floor:
-                rows.append((f"{name}[{i}]", spread, within))
-    rows.sort(key=lambda r: r[1] / (r[2] + 1e-9), reverse=True)
-    return rows[:top]
+            means = np.array([column[y == c].mean() for c in classes])
+            within = float(np.sqrt(np.mean([column[y == c].var() for c in classes])))
+            stats.append((f"{name}[{i}]", column, float(np.ptp(means)), within))
+    return stats
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -123,12 +133,13 @@ def main(argv: list[str] | None = None) -> None:
              "the means / std within a variation |", "|---|---|---|---|"]
     for env_id in args.tasks:
         groups, y, seed_of = collect(env_id, seeds)
-        x = np.concatenate(list(groups.values()), axis=1)
-        accuracy = nearest_centroid_accuracy(x, y, seed_of)
+        visible = [row for row in feature_stats(groups, y) if row[2] >= args.floor]
         chance = 1.0 / len(np.unique(y))
-        top = "; ".join(f"{name} {spread:.3g} / {within:.3g}" for name, spread, within in
-                        signature_rows(groups, y, args.top, args.floor))
-        lines.append(f"| {env_id} | {len(y)} | {accuracy:.2f} ({chance:.2f}) | {top} |")
+        accuracy = (f"{nearest_centroid_accuracy(np.stack([row[1] for row in visible], 1), y, seed_of):.2f}"
+                    if visible else "– (no feature above the floor)")
+        visible.sort(key=lambda row: row[2] / (row[3] + 1e-9), reverse=True)
+        top = "; ".join(f"{name} {spread:.3g} / {within:.3g}" for name, _, spread, within in visible[:args.top])
+        lines.append(f"| {env_id} | {len(y)} | {accuracy} ({chance:.2f}) | {top} |")
     print("\n".join(lines))
 
 
