@@ -4,15 +4,15 @@
 
 For every MemoryBench task, the demonstrator runs every variation of ``--seeds`` seeds (state only). At the
 observation the first memory decision is predicted from (the keyframe before the first motion whose goal depends
-on the variation), it records the state a policy sees through its cameras and proprio: the pose of every movable
-object and the robot's joints. It prints, per task,
+on the variation), it records the state a policy sees through its cameras and proprio: the pose of every object
+(objects that look alike, RearrangeBlock's two blocks, as a set), the joints of the other articulations (drawers,
+the button) and the robot's joints. It prints, per task,
 
-* the leave-one-seed-out accuracy of a nearest-centroid classifier of the variation on the features whose
-  per-variation means spread by at least ``--floor`` (mm, degrees, mrad; the standardization would otherwise make
-  a 1e-6 difference decisive), next to chance. It says whether the state carries a trace of the variation above
-  that floor, the same from seed to seed: an upper bound on what a memoryless policy could use, not a prediction
-  (SAM2Act used a 0.3 mm / 1 degree trace on PutBlockBack's old demos, not a 0.2 mm one on RearrangeBlock's);
-  Objects that look alike (RearrangeBlock's two blocks) are compared as a set;
+* the leave-one-seed-out accuracy of a nearest-centroid classifier of the variation, next to chance, on the
+  features whose per-variation means spread by at least ``--floor`` (mm, degrees, mrad; standardized, a 1e-6
+  difference would otherwise be decisive). It says whether the state carries a trace of the variation above that
+  floor, the same from seed to seed: an upper bound on what a memoryless policy could use, not a prediction
+  (SAM2Act used a 0.3 mm / 1 degree trace on PutBlockBack's session-9 demos, not a 0.2 mm one on RearrangeBlock's);
 * the features whose per-variation means differ most against their spread within a variation: what the trace is.
 
 Training seeds by default (from 0); nothing here is tuned on test seeds. Numbers, no assertions.
@@ -23,10 +23,12 @@ import argparse
 
 import gymnasium as gym
 import numpy as np
+import torch
 from tqdm import tqdm
 
 import tasks  # noqa: F401  (registers the task pack)
 from sam2act_ms.data.episode import Keyframes
+from sam2act_ms.models.rotation import quaternion_to_euler_xyz
 from tasks.memorybench import MEMORYBENCH_TASKS
 from tasks.recording.recorder import DemoRecorder
 from tasks.solvers.registry import get_demonstrator
@@ -39,11 +41,6 @@ def decision_state(traj, keyframes: Keyframes) -> int:
         raise ValueError(f"seed {traj.seed}: no memory decision in the demo")
     first = int(decisions[0])
     return 0 if first == 0 else int(keyframes.index[first - 1])
-
-
-def _quaternion_degrees(q: np.ndarray) -> np.ndarray:
-    """(N, 4) wxyz near the identity -> (N, 3) rotation vector in degrees (small-angle: 2 * xyz, sign of w)."""
-    return np.degrees(2.0 * q[:, 1:] * np.sign(q[:, :1] + 1e-12))
 
 
 # Objects a camera cannot tell apart (same shape and colour): compared as a set, sorted by y (as the memory-property
@@ -61,7 +58,7 @@ def features(env_id: str, traj, t: int) -> dict[str, np.ndarray]:
     out = {}
     for name, pose in actors.items():
         out[f"{name} xyz mm"] = pose[:3] * 1000.0
-        out[f"{name} rot deg"] = _quaternion_degrees(pose[None, 3:7])[0]
+        out[f"{name} rot deg"] = np.degrees(quaternion_to_euler_xyz(torch.from_numpy(pose[3:7])).numpy())
     for name, state in traj.env_states.get("articulations", {}).items():
         dof = (len(state[t]) - 13) // 2  # root pose (7) and velocities (6), then qpos and qvel
         if name != "panda" and dof > 0:
@@ -124,7 +121,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed-start", type=int, default=0)
     parser.add_argument("--top", type=int, default=5, help="features listed per task")
     parser.add_argument("--floor", type=float, default=0.05,
-                        help="list only features whose per-variation means spread by this much (mm, deg, mrad)")
+                        help="use and list only features whose per-variation means spread by this much (mm, deg, mrad)")
     args = parser.parse_args(argv)
     if args.seeds < 2:
         parser.error(f"--seeds must be at least 2 (leave-one-seed-out), got {args.seeds}")

@@ -31,9 +31,10 @@ TOP_DOWN = np.array([0.0, 0.0, -1.0])
 REST_QPOS = np.array([0.0, np.pi / 8, 0.0, -np.pi * 5 / 8, 0.0, np.pi * 3 / 4, np.pi / 4])
 END_TOLERANCE = 1e-5  # m and rad: how close a plan's last configuration puts the TCP to its goal
 END_NEWTON_STEPS = 10
-# The joint PD controller lags its target by up to ~1e-3 rad at the end of a motion, by an amount that depends on the
-# path. The arm is held on its target until it is this close (rad) before a gripper toggle or after going home, so
-# that lag (the variation's path) is not frozen into a grasp or into the configuration the cue is given from.
+# The joint PD controller lags its target by up to 5e-3 rad at the end of a motion (measured 3.1e-3 and 4.6e-3 five
+# steps after going home), by an amount that depends on the path. The arm is held on its target until it is this
+# close (rad) before a gripper toggle or after going home, so that lag (the variation's path) is not frozen into a
+# grasp or into the configuration the cue is given from.
 SETTLE_TOLERANCE = 2e-5  # the loaded arm comes to rest 1.6e-5 rad off its target
 MAX_SETTLE_STEPS = 100
 

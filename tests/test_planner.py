@@ -55,8 +55,8 @@ def test_a_planner_error_is_a_planning_failure(monkeypatch):
 @pytest.mark.parametrize("goal_xyz", [(0.15, 0.1, 0.02), (-0.11, 0.1, 0.02)])
 def test_the_arm_comes_home_to_the_same_configuration_from_anywhere(goal_xyz):
     """The cue is given from the rest configuration: going home must end there whatever the arm did before. The
-    joint controller lags its target (a few settle steps left it up to 4e-4 rad off, by an amount that depends on
-    the path); ``go_home`` holds the target until the arm is within ``SETTLE_TOLERANCE``."""
+    joint controller lags its target (five settle steps left it 3.1e-3 and 4.6e-3 rad off from these two places: the
+    amount depends on the path); ``go_home`` holds the target until the arm is within ``SETTLE_TOLERANCE``."""
     env = gym.make("PutBlockBack-v1", obs_mode="none", render_backend="none", control_mode="pd_joint_pos")
     env.reset(seed=0)
     arm = ScriptedArm(env)

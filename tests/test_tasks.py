@@ -178,8 +178,8 @@ def _undecided_keyframes(traj, kf) -> np.ndarray:
 def test_the_robot_at_the_cue_is_the_same_in_every_variation(cue_demos):
     """A memoryless policy sees the arm in every camera and reads its proprio: from the cue until the memory
     decision neither may depend on the variation (the same keyframe count = proprio time; joints within 2e-3 rad,
-    fingers within 0.1 mm: the arm settles on its target before going on, measured 1e-4 rad; before, it lagged
-    its target by up to 3e-3 rad, differently per variation)."""
+    fingers within 0.1 mm: the arm settles on its target before going on, measured 1e-4 rad; before, the joints
+    differed by up to 3e-3 rad between variations)."""
     env_id, demos = cue_demos
     for seed, runs in demos.items():
         undecided = [_undecided_keyframes(traj, kf) for traj, kf in runs]
