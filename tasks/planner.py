@@ -31,6 +31,7 @@ TOP_DOWN = np.array([0.0, 0.0, -1.0])
 REST_QPOS = np.array([0.0, np.pi / 8, 0.0, -np.pi * 5 / 8, 0.0, np.pi * 3 / 4, np.pi / 4])
 END_TOLERANCE = 1e-5  # m and rad: how close a plan's last configuration puts the TCP to its goal
 END_NEWTON_STEPS = 10
+SCREW_STEPS = (0.1, 0.097)  # rad: mplib's default joint step, then the retry's (see ScriptedArm._screw)
 # The joint PD controller lags its target by up to 5e-3 rad at the end of a motion (measured 3.1e-3 and 4.6e-3 five
 # steps after going home), by an amount that depends on the path. The arm is held on its target until it is this
 # close (rad) before a gripper toggle or after going home, so that lag (the variation's path) is not frozen into a
@@ -112,17 +113,25 @@ class ScriptedArm:
         return MAX_SETTLE_STEPS
 
     def _screw(self, pose: sapien.Pose, start: np.ndarray) -> dict | None:
+        """mplib's screw plan to ``pose``, landed on it; None if there is none.
+
+        mplib walks the screw in joint steps of ``qpos_step`` and reports a failure when its last, partial step is
+        shorter than 1e-4 (twist norm), as it is when the distance falls just past a whole number of steps: the
+        goal is then reached, not unreachable. A failed plan is tried once more with a slightly shorter step, which
+        moves the remainder away from zero; a plan that succeeds at the first step is unchanged."""
         planning_pose = self.solver._transform_pose_for_planning(pose)
         goal = np.concatenate([planning_pose.p, planning_pose.q])
-        with contextlib.redirect_stdout(io.StringIO()):  # mplib prints planner failures to stdout
-            try:
-                result = self.solver.planner.plan_screw(
-                    goal, start, time_step=self.base_env.control_timestep, use_point_cloud=self.solver.use_point_cloud)
-            except RuntimeError:  # mplib's time parameterization rejects degenerate paths
-                return None
-        if result["status"] != "Success":
-            return None
-        return self._land_on_goal(result, start, self.solver.planner.transform_goal_to_wrt_base(goal))
+        for qpos_step in SCREW_STEPS:
+            with contextlib.redirect_stdout(io.StringIO()):  # mplib prints planner failures to stdout
+                try:
+                    result = self.solver.planner.plan_screw(
+                        goal, start, qpos_step=qpos_step, time_step=self.base_env.control_timestep,
+                        use_point_cloud=self.solver.use_point_cloud)
+                except RuntimeError:  # mplib's time parameterization rejects degenerate paths
+                    continue
+            if result["status"] == "Success":
+                return self._land_on_goal(result, start, self.solver.planner.transform_goal_to_wrt_base(goal))
+        return None
 
     def _land_on_goal(self, plan: dict, start: np.ndarray, goal_in_base: np.ndarray) -> dict:
         """``plan`` with its end moved onto the goal pose.

@@ -4,6 +4,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+import sapien
 import torch
 
 import tasks  # noqa: F401  (registers the tasks)
@@ -49,6 +50,30 @@ def test_a_planner_error_is_a_planning_failure(monkeypatch):
     monkeypatch.setattr(arm.solver.planner, "plan_screw", degenerate)
     with pytest.raises(PlanningFailed, match="no plan to pose"):
         arm.move(arm.top_down_pose(np.array([0.0, -0.1, 0.2])))
+    env.close()
+
+
+def test_a_screw_ending_just_past_a_whole_joint_step_is_planned():
+    """mplib's screw planner reports a failure when its last, partial joint step is shorter than 1e-4 (twist
+    norm). This start and goal are a ReopenDrawer lift from the pressed button (recorded from a demo that failed
+    on it): mplib alone fails, and the arm plans it by retrying with a shorter step, ending on the goal."""
+    env = gym.make("ReopenDrawer-v1", obs_mode="none", render_backend="none", control_mode="pd_joint_pos")
+    env.reset(seed=0)
+    arm = ScriptedArm(env)
+    start = np.array([-0.45627617835998535, 0.6553133726119995, -0.11378519237041473, -1.9308714866638184,
+                      0.13203905522823334, 2.5818018913269043, 0.12934699654579163, 0.0, 0.0])
+    goal = sapien.Pose(p=[-0.09430023282766342, -0.3336283564567566, 0.14800000190734863], q=[0.0, 0.0, 1.0, 0.0])
+    planner = arm.solver.planner
+    planning_goal = arm.solver._transform_pose_for_planning(goal)
+    planning_goal = np.r_[planning_goal.p, planning_goal.q]
+    alone = planner.plan_screw(planning_goal, start.copy(), qpos_step=0.1, time_step=env.unwrapped.control_timestep)
+    assert alone["status"] != "Success"
+
+    plan = arm.plan(goal, start)
+    tcp = planner.link_name_2_idx[planner.move_group]
+    planner.pinocchio_model.compute_forward_kinematics(np.r_[plan["position"][-1], start[7:]])
+    reached = planner.pinocchio_model.get_link_pose(tcp)
+    assert np.abs(reached[:3] - planner.transform_goal_to_wrt_base(planning_goal)[:3]).max() < 1e-4
     env.close()
 
 
