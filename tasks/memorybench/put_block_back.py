@@ -47,9 +47,8 @@ class PutBlockBackEnv(MemoryBenchEnv):
         self.block = build_block(self.scene, "block", BLOCK_COLOR, PATCH_XY[0], self.block_half("block"))
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
-        rng = self._batched_episode_rng[env_idx]
-        offset = torch.stack([torch.as_tensor(rng.uniform(-START_JITTER, START_JITTER), dtype=torch.float32)
-                              .reshape(len(env_idx)) for _ in range(2)], dim=1).to(self.device)
+        offset = torch.as_tensor(self._batched_episode_rng[env_idx].uniform(-START_JITTER, START_JITTER, size=2),
+                                 dtype=torch.float32, device=self.device)  # (len(env_idx), 2): x, y
         place_blocks(self.block, self.start_patch_xy()[env_idx] + offset, self.block_half("block"))
 
     def start_patch_xy(self) -> torch.Tensor:
