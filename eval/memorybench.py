@@ -9,6 +9,7 @@ and ``sam2act_plus``; and the random-pose baseline's closed loop of every task, 
 (``python -m eval --checkpoint random``). Writes ``<out>.json``::
 
     {"<task id>": {"sam2act": {"success": 0.0-1.0, "memory_decision": 0.0-1.0, "episodes": N, "per_variation": {..},
+                               "closed_loop_decision": {"right", "wrong", "never_reached", "accuracy"},
                                "subgoals": {name: share of episodes}, "open_loop": {..},
                                "training": {"steps", "seconds", "steps_per_second", "augment": {..},
                                             "curve": [[step, {..}], ..]}},
@@ -63,6 +64,7 @@ def closed_loop_row(results: dict | None, task: str) -> dict | None:
             subgoals[name] = round(sum(bool(e["subgoals"].get(name)) for e in episodes) / len(episodes), 4)
     return {"success": summary["success_rate"], "episodes": summary["episodes"],
             "per_variation": summary["per_variation"], "subgoals": subgoals,
+            "closed_loop_decision": summary.get("closed_loop_decision"),
             "memory_decision": None, "open_loop": None, "training": None}
 
 
@@ -139,8 +141,9 @@ def _pct(x: float | None) -> str:
 
 
 def markdown(table: dict) -> str:
-    lines = ["| task | policy | success % (paper) | per variation % | memory decision % (chance) | "
-             "open-loop median cm | training steps, minutes |", "|---|---|---|---|---|---|---|"]
+    lines = ["| task | policy | success % (paper) | per variation % | closed-loop decision % (right / wrong / "
+             "never) | open-loop memory decision % (chance) | open-loop median cm | training steps, minutes |",
+             "|---|---|---|---|---|---|---|---|"]
     for task, rows in table.items():
         for policy, row in rows.items():
             paper = PAPER.get(task, {}).get(policy, "–")
@@ -151,8 +154,11 @@ def markdown(table: dict) -> str:
             minutes = f"{train['seconds'] / 60:.0f}" if train.get("seconds") else "–"
             name = NAMES[policy]
             successes = round(row["success"] * row["episodes"])
+            d = row.get("closed_loop_decision")
+            closed = "– (not recorded)" if d is None else (f"{_pct(d['accuracy'])} ({d['right']} / {d['wrong']} / "
+                                                           f"{d['never_reached']})")
             lines.append(f"| {task} | {name} | **{_pct(row['success'])}** ({successes}/{row['episodes']}) "
-                         f"({paper}) | {per} | {_pct(row['memory_decision'])} "
+                         f"({paper}) | {per} | {closed} | {_pct(row['memory_decision'])} "
                          f"({chance}) | {ol.get('fine_cm_median', '–')} | {train.get('steps', '–')}, {minutes} |")
     return "\n".join(lines) + "\n"
 

@@ -2,7 +2,8 @@
 
 At each keyframe step the task state is rendered by a camera twin of the physics env (the cameras are only drawn
 when the policy needs an observation), the policy predicts the next keyframe pose, gripper state and
-ignore-collision flag, the motion planner (the demonstrators' screw planner) moves the arm there, and then the
+ignore-collision flag, and :class:`KeyframeExecutor` carries it out: the demonstrators' scripted arm moves there
+(on MemoryBench ending in the pose's canonical joint configuration, whatever the path: ``tasks.planner``), then the
 gripper opens or closes. An episode ends on success or after ``max_keyframes`` steps. SAM2Act+ keeps its memory
 across the steps of one episode and is reset at the start of the next (``policy.reset()``).
 """
@@ -19,6 +20,7 @@ import torch
 
 import tasks  # noqa: F401  (registers the task pack)
 from eval.open_loop import predict_step
+from sam2act_ms.data.episode import map_nested
 from sam2act_ms.models.policy import SAM2ActPolicy
 from sam2act_ms.models.sam2act_plus import SAM2ActPlus
 from tasks.planner import PlanningFailed, ScriptedArm
@@ -38,11 +40,73 @@ class EpisodeResult:
     planning_failures: int  # predicted poses the planner could not reach (the arm stays; the gripper still acts)
     seconds: float
     subgoals: dict[str, bool] = field(default_factory=dict)  # latched flags of evaluate() at the end
-    steps: list[dict] = field(default_factory=list)  # per policy step: what it predicted, where the gripper got to
+    steps: list[dict] = field(default_factory=list)  # per policy step: the robot it saw, what it predicted, where
+    # the gripper got to
+    closed_loop_decision: dict | None = None  # MemoryBench: the first post-cue decision (``closed_loop_decision``)
 
 
-def _rounded(x: Any) -> list[float]:
-    return np.round(np.asarray(torch.as_tensor(x).detach().cpu(), np.float64).reshape(-1), 4).tolist()
+def _rounded(x: Any, decimals: int = 4) -> list[float]:
+    return np.round(np.asarray(torch.as_tensor(x).detach().cpu(), np.float64).reshape(-1), decimals).tolist()
+
+
+class KeyframeExecutor:
+    """Carries out keyframe actions in a physics env (``pd_joint_pos``): the scripted arm of the demonstrators
+    moves the TCP to the predicted pose, then the gripper opens or closes if the prediction says so.
+
+    Closed-loop evaluation and the tests' keyframe replays drive a task through this one class."""
+
+    def __init__(self, env: gym.Env):
+        self.task = env.unwrapped
+        self.arm = ScriptedArm(env)
+        self.gripper_open = True
+
+    def robot_state(self) -> dict:
+        """The arm's joints (7, rad) and the two finger joints (m) now: what the cameras and proprio show."""
+        qpos = self.task.agent.robot.get_qpos()[0]
+        return {"joints": _rounded(qpos[:7], 6), "fingers": _rounded(qpos[7:9], 6)}
+
+    def act(self, position: np.ndarray, quaternion: np.ndarray, gripper_open: bool,
+            ignore_collision: bool) -> bool:
+        """Move to the pose (wxyz quaternion), then set the gripper; returns False when the planner could not reach
+        the pose (the arm stays where it is; the gripper still acts)."""
+        planned = True
+        try:
+            self.arm.move(sapien.Pose(p=position, q=quaternion), ignore_collision=ignore_collision)
+        except PlanningFailed:
+            planned = False
+        if gripper_open != self.gripper_open:
+            self.arm.open_gripper() if gripper_open else self.arm.close_gripper()
+            self.gripper_open = gripper_open
+        return planned
+
+
+def _cue_seen(task) -> bool:
+    """The memory cue (MemoryBench's button press) has happened before this observation."""
+    return bool(task.evaluate().get("button_pressed", torch.zeros(1, dtype=torch.bool))[0])
+
+
+DECISION_RADIUS = 0.03  # m: a predicted target this close to a variation's decision target is a decision
+
+
+def closed_loop_decision(task, trace: list[dict]) -> dict:
+    """Which variation the policy went for at its first memory decision after the cue.
+
+    The first step observed after the cue whose predicted position lies within ``DECISION_RADIUS`` of some
+    variation's decision target (``task.decision_targets()``: where the demonstrator's memory-decision motions go,
+    per variation) is the decision; the variation whose targets lie nearest is the one chosen. -> ``{"outcome":
+    "right" | "wrong" | "never reached", "step": policy step or None, "chosen": variation or None, "distance_m"}``.
+    The home pose lies 4.9 cm from ReopenDrawer's nearest decision target (the bottom drawer's approach), hence
+    3 cm."""
+    targets = task.decision_targets()[0].cpu().numpy()  # (V, K, 3)
+    for step, record in enumerate(trace, start=1):
+        if not record["cue_seen"]:
+            continue
+        distance = np.linalg.norm(targets - np.asarray(record["position"]), axis=2).min(axis=1)  # (V,)
+        if distance.min() < DECISION_RADIUS:
+            chosen = int(distance.argmin())
+            return {"outcome": "right" if chosen == int(task.variation[0]) else "wrong", "step": step,
+                    "chosen": chosen, "distance_m": round(float(distance.min()), 4)}
+    return {"outcome": "never reached", "step": None, "chosen": None, "distance_m": None}
 
 
 class Rollout:
@@ -62,9 +126,10 @@ class Rollout:
         return camera.get_obs()
 
     def run(self, policy: Policy, seed: int, max_keyframes: int, frames: list[np.ndarray] | None = None,
-            variation: int | None = None) -> EpisodeResult:
+            variation: int | None = None, states: list[dict] | None = None) -> EpisodeResult:
         """One episode from ``reset(seed=seed)`` in ``variation`` (default: ``balanced_variation(seed)``, so
-        consecutive seeds cover the variations evenly); appends the front camera image of each step to ``frames``."""
+        consecutive seeds cover the variations evenly); appends the front camera image of each step to ``frames``
+        and the physics state (``get_state_dict()``, numpy) each step was predicted from to ``states``."""
         start = time.perf_counter()
         options: dict[str, Any] = {"reconfigure": True}
         num_variations = getattr(self.physics.unwrapped, "num_variations", None)
@@ -76,26 +141,22 @@ class Rollout:
         self.camera.env.reset(seed=seed, options=options)
         task = self.physics.unwrapped
         instruction = task.instruction
-        arm = ScriptedArm(self.physics)
+        executor = KeyframeExecutor(self.physics)
         policy.reset()
-        failures, steps, gripper_open = 0, 0, True
+        failures, steps = 0, 0
         trace: list[dict] = []
         success = False
         for steps in range(1, max_keyframes + 1):
             obs = self.observe()
             if frames is not None:
                 frames.append(obs["sensor_data"]["front"]["rgb"][0].cpu().numpy())
+            seen = {**executor.robot_state(), "cue_seen": _cue_seen(task)}
+            if states is not None:
+                states.append(map_nested(task.get_state_dict(), lambda x: x.cpu().numpy()))
             position, quaternion, want_open, ignore, coarse = predict_step(policy, obs, instruction)
-            planned = True
-            try:
-                arm.move(sapien.Pose(p=position, q=quaternion), ignore_collision=ignore)
-            except PlanningFailed:
-                failures += 1
-                planned = False
-            if want_open != gripper_open:
-                arm.open_gripper() if want_open else arm.close_gripper()
-                gripper_open = want_open
-            trace.append({"position": _rounded(position), "quaternion": _rounded(quaternion),
+            planned = executor.act(position, quaternion, want_open, ignore)
+            failures += not planned
+            trace.append({**seen, "position": _rounded(position), "quaternion": _rounded(quaternion),
                           "coarse_position": None if np.isnan(coarse).any() else _rounded(coarse),
                           "gripper_open": want_open, "ignore_collision": ignore, "planned": planned,
                           "reached_tcp_pose": _rounded(task.agent.tcp.pose.raw_pose[0])})
@@ -104,13 +165,14 @@ class Rollout:
                 break
         if frames is not None:
             frames.append(self.observe()["sensor_data"]["front"]["rgb"][0].cpu().numpy())
+        decision = closed_loop_decision(task, trace) if hasattr(task, "decision_targets") else None
         flags = {k: bool(v[0]) for k, v in task.evaluate().items() if torch.is_tensor(v) and v.dtype == torch.bool}
         return EpisodeResult(self.env_id, seed, int(task.variation[0]), success, steps, failures,
-                             round(time.perf_counter() - start, 2), flags, trace)
+                             round(time.perf_counter() - start, 2), flags, trace, decision)
 
     def close(self) -> None:
         self.physics.close()
         self.camera.close()
 
 
-__all__ = ["EpisodeResult", "Rollout"]
+__all__ = ["EpisodeResult", "KeyframeExecutor", "Rollout", "closed_loop_decision"]

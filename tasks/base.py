@@ -66,6 +66,9 @@ class TabletopTaskEnv(BaseEnv):
     INSTRUCTION: ClassVar[str]
     SUBGOALS: ClassVar[tuple[str, ...]] = ()
     ORDERED_SUBGOALS: ClassVar[bool] = False
+    # The scripted arm (tasks.planner.ScriptedArm) ends every motion in the goal pose's canonical configuration,
+    # so the joints at a keyframe do not depend on the path the arm came by (MemoryBench: the path is the variation).
+    PATH_INDEPENDENT_ARM: ClassVar[bool] = False
 
     def __init__(self, *args: Any, robot_uids: str = "panda", robot_init_qpos_noise: float = 0.0,
                  perturbation: str | Sequence[str] | None = None, perturbation_config: str | None = None,

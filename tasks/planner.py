@@ -11,6 +11,14 @@ through its ``set_memory_decision``.
 
 Every task presses its button from the same arm configuration: the arm goes home in joint space first, so the
 robot at the cue (and after it) is the same in every variation of a seed and does not give the answer away.
+
+On tasks whose ``PATH_INDEPENDENT_ARM`` is set (MemoryBench), every motion ends in the *canonical configuration* of
+its goal pose: of the 7-DoF Panda's self-motion (the joint configurations that put the hand at that pose), the one
+nearest the rest configuration ``REST_QPOS``. A screw plan alone ends wherever its path leaves the null space, so
+after different paths to the same pose the joints differed by up to 0.1 rad, which every camera and the proprio
+show: a memoryless policy read the variation off the arm. The plan is bent onto the canonical configuration along
+its whole length, the hand's path unchanged (``ScriptedArm._to_canonical``), and the arm settles there before the
+next motion. The same executor drives the demonstrators and closed-loop evaluation.
 """
 from __future__ import annotations
 
@@ -37,7 +45,10 @@ SCREW_STEPS = (0.1, 0.097)  # rad: mplib's default joint step, then the retry's 
 # close (rad) before a gripper toggle or after going home, so that lag (the variation's path) is not frozen into a
 # grasp or into the configuration the cue is given from.
 SETTLE_TOLERANCE = 2e-5  # the loaded arm comes to rest 1.6e-5 rad off its target
+SETTLE_AT_REST = 1e-6  # rad per control step: an arm held off its target by a contact is at rest when it moves less
 MAX_SETTLE_STEPS = 100
+CANONICAL_TOLERANCE = 1e-7  # rad: the null-space walk to the canonical configuration stops below this step
+CANONICAL_ITERATIONS = 200
 
 
 class PlanningFailed(RuntimeError):
@@ -57,6 +68,7 @@ class ScriptedArm:
             visualize_target_grasp_pose=False, print_env_info=False,
             joint_vel_limits=joint_vel_limits, joint_acc_limits=joint_acc_limits,
         )
+        self.path_independent = bool(getattr(self.base_env, "PATH_INDEPENDENT_ARM", False))
         self._annotate = getattr(env, "set_ignore_collision", None)
         self._annotate_memory = getattr(env, "set_memory_decision", None)
         self._target = self._arm_qpos()  # the arm joint target last commanded
@@ -88,7 +100,8 @@ class ScriptedArm:
 
         The two-finger grasp is symmetric under a half turn about the approach axis: both are planned and the one
         that moves the joints least is taken (a wrist near its limit makes the other long, or impossible).
-        Choosing by the plans, not by which succeeds first, keeps nearby start configurations on one branch."""
+        Choosing by the plans, not by which succeeds first, keeps nearby start configurations on one branch. With
+        ``path_independent`` each plan ends in its goal's canonical configuration (module docstring)."""
         if start is None:
             start = self.solver.robot.get_qpos()[0].cpu().numpy()
         flipped = pose * sapien.Pose(q=[0.0, 0.0, 0.0, 1.0])
@@ -98,18 +111,28 @@ class ScriptedArm:
         return min(plans, key=lambda p: np.abs(p["position"][-1] - start[:7]).max() if len(p["position"]) else 0.0)
 
     def execute(self, plan: dict, ignore_collision: bool = False, refine_steps: int = 5) -> None:
+        """Run ``plan``; with ``path_independent`` the arm then settles on its last configuration, so the joints at
+        the next observation do not carry the controller's path-dependent lag."""
         self._mark(ignore_collision)
         if len(plan["position"]):  # an empty plan: the arm is already there (ManiSkill's follow_path would crash)
             self.solver.follow_path(plan, refine_steps=refine_steps)
             self._target = np.asarray(plan["position"][-1][:7], dtype=float)
+            if self.path_independent:
+                self.settle()
 
     def settle(self) -> int:
-        """Hold the last joint target until the arm is within ``SETTLE_TOLERANCE`` of it (at most
-        ``MAX_SETTLE_STEPS`` control steps); returns the steps taken."""
+        """Hold the last joint target until the arm is within ``SETTLE_TOLERANCE`` of it, or at rest off it (a
+        contact holds it back: it moved less than ``SETTLE_AT_REST`` in a step), at most ``MAX_SETTLE_STEPS``
+        control steps; returns the steps taken."""
+        previous = self._arm_qpos()
         for step in range(MAX_SETTLE_STEPS):
-            if np.abs(self._arm_qpos() - self._target).max() < SETTLE_TOLERANCE:
+            if np.abs(previous - self._target).max() < SETTLE_TOLERANCE:
                 return step
             self.env.step(np.hstack([self._target, self.solver.gripper_state]))
+            now = self._arm_qpos()
+            if step > 0 and np.abs(now - previous).max() < SETTLE_AT_REST:
+                return step + 1
+            previous = now
         return MAX_SETTLE_STEPS
 
     def _screw(self, pose: sapien.Pose, start: np.ndarray) -> dict | None:
@@ -130,8 +153,88 @@ class ScriptedArm:
                 except RuntimeError:  # mplib's time parameterization rejects degenerate paths
                     continue
             if result["status"] == "Success":
-                return self._land_on_goal(result, start, self.solver.planner.transform_goal_to_wrt_base(goal))
+                landed = self._land_on_goal(result, start, self.solver.planner.transform_goal_to_wrt_base(goal))
+                return self._to_canonical(landed, start) if self.path_independent else landed
         return None
+
+    # ------------------------------------------------------------------ kinematics (mplib's pinocchio model)
+    def _tcp_pose_in_base(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(position (3,), rotation matrix (3, 3)) of the TCP in the robot base frame at full qpos ``q``."""
+        model = self.solver.planner.pinocchio_model
+        model.compute_forward_kinematics(q)
+        pose = model.get_link_pose(self.solver.planner.link_name_2_idx[self.solver.planner.move_group])
+        return pose[:3], _rotation_matrix(pose[3:])
+
+    def _arm_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """(6, 7) body-frame Jacobian of the TCP with respect to the arm joints at full qpos ``q``."""
+        model = self.solver.planner.pinocchio_model
+        model.compute_full_jacobian(q)
+        return model.get_link_jacobian(self.solver.planner.link_name_2_idx[self.solver.planner.move_group],
+                                       local=True)[:, :7]
+
+    def _onto_pose(self, q: np.ndarray, position: np.ndarray, rotation: np.ndarray) -> tuple[np.ndarray, float]:
+        """Newton steps (least-norm, so the null-space part of ``q`` is kept) that move full qpos ``q`` until its
+        TCP is at (``position``, ``rotation``) in the base frame; returns (qpos, remaining error)."""
+        q = q.copy()
+        for _ in range(END_NEWTON_STEPS):
+            reached, reached_rotation = self._tcp_pose_in_base(q)
+            turn = reached_rotation.T @ rotation  # near the identity: its skew part is the rotation vector
+            error = np.r_[reached_rotation.T @ (position - reached),
+                          0.5 * np.array([turn[2, 1] - turn[1, 2], turn[0, 2] - turn[2, 0], turn[1, 0] - turn[0, 1]])]
+            if np.abs(error).max() < END_TOLERANCE:
+                return q, float(np.abs(error).max())
+            q[:7] += np.linalg.pinv(self._arm_jacobian(q)) @ error
+        return q, float(np.abs(error).max())
+
+    def canonical_configuration(self, q: np.ndarray) -> np.ndarray | None:
+        """The canonical configuration of the TCP pose at full qpos ``q``: walking the arm's self-motion (the null
+        space of the TCP Jacobian), pose held, to the configuration nearest ``REST_QPOS``. Depends on the pose
+        (and on the grasp branch the pose lies on), not on ``q`` within it. None when the walk leaves the joint
+        limits or does not converge."""
+        position, rotation = self._tcp_pose_in_base(q)
+        limits = self.solver.planner.joint_limits[:7]
+        q = q.copy()
+        for _ in range(CANONICAL_ITERATIONS):
+            jacobian = self._arm_jacobian(q)
+            null = np.eye(7) - np.linalg.pinv(jacobian) @ jacobian
+            step = null @ (REST_QPOS - q[:7])  # the tangent line's point nearest the rest configuration
+            q[:7] += step
+            q, error = self._onto_pose(q, position, rotation)
+            if error >= END_TOLERANCE or (q[:7] < limits[:, 0]).any() or (q[:7] > limits[:, 1]).any():
+                return None
+            if np.abs(step).max() < CANONICAL_TOLERANCE:
+                return q
+        return None
+
+    def _to_canonical(self, plan: dict, start: np.ndarray) -> dict:
+        """``plan`` bent so that it ends in its last pose's canonical configuration: every waypoint keeps its TCP
+        pose and moves along its self-motion by a share of the end's correction that grows smoothly from 0 to 1
+        (smoothstep in time). Unchanged when there is no canonical configuration (then the end depends on the
+        path, as without ``path_independent``)."""
+        if not len(plan["position"]):
+            return plan
+        fingers = start[7:]
+        end = np.r_[plan["position"][-1], fingers]
+        canonical = self.canonical_configuration(end)
+        if canonical is None:
+            return plan
+        correction = canonical[:7] - end[:7]
+        times = plan["time"] - plan["time"][0]
+        s = times / times[-1] if times[-1] > 0 else np.ones_like(times)
+        share = s * s * (3.0 - 2.0 * s)
+        limits = self.solver.planner.joint_limits[:7]
+        positions = np.empty_like(plan["position"])
+        for i, waypoint in enumerate(plan["position"]):
+            q = np.r_[waypoint, fingers]
+            position, rotation = self._tcp_pose_in_base(q)
+            q[:7] += share[i] * correction
+            q, error = self._onto_pose(q, position, rotation)
+            if error >= END_TOLERANCE or (q[:7] < limits[:, 0]).any() or (q[:7] > limits[:, 1]).any():
+                return plan
+            positions[i] = q[:7]
+        positions[-1] = canonical[:7]
+        velocity = np.gradient(positions, times, axis=0) if len(times) > 1 and times[-1] > 0 else plan["velocity"]
+        return dict(plan, position=positions, velocity=velocity)
 
     def _land_on_goal(self, plan: dict, start: np.ndarray, goal_in_base: np.ndarray) -> dict:
         """``plan`` with its end moved onto the goal pose.
@@ -142,23 +245,10 @@ class ScriptedArm:
         forward kinematics (body-frame Jacobian) move the last configuration onto the goal."""
         if not len(plan["position"]):
             return plan
-        model = self.solver.planner.pinocchio_model
-        tcp = self.solver.planner.link_name_2_idx[self.solver.planner.move_group]
-        goal_rotation = _rotation_matrix(goal_in_base[3:])
-        q = np.r_[plan["position"][-1], start[7:]]
-        for _ in range(END_NEWTON_STEPS):
-            model.compute_forward_kinematics(q)
-            reached = model.get_link_pose(tcp)
-            rotation = _rotation_matrix(reached[3:])
-            turn = rotation.T @ goal_rotation  # near the identity: its skew part is the rotation vector
-            error = np.r_[rotation.T @ (goal_in_base[:3] - reached[:3]),
-                          0.5 * np.array([turn[2, 1] - turn[1, 2], turn[0, 2] - turn[2, 0], turn[1, 0] - turn[0, 1]])]
-            if np.abs(error).max() < END_TOLERANCE:
-                break
-            model.compute_full_jacobian(q)
-            q[:7] += np.linalg.pinv(model.get_link_jacobian(tcp, local=True)[:, :7]) @ error
+        q, error = self._onto_pose(np.r_[plan["position"][-1], start[7:]], goal_in_base[:3],
+                                   _rotation_matrix(goal_in_base[3:]))
         limits = self.solver.planner.joint_limits[:7]
-        if np.abs(error).max() >= END_TOLERANCE or (q[:7] < limits[:, 0]).any() or (q[:7] > limits[:, 1]).any():
+        if error >= END_TOLERANCE or (q[:7] < limits[:, 0]).any() or (q[:7] > limits[:, 1]).any():
             return plan  # the goal is not reachable exactly from here: keep mplib's end
         # Spread the correction over the whole motion (smoothstep in time: zero extra velocity at both ends), so
         # the arm does not stop short and then creep onto the goal (that would be one more keyframe).

@@ -71,6 +71,40 @@ def test_demo_keyframes_executed_closed_loop_solve_the_task(memorybench_demos, t
     np.testing.assert_allclose(executed, trained, atol=0.003)
     open_now = lambda fingers: make_proprio(torch.as_tensor(fingers), 0, ProprioConfig())[:, 0]  # noqa: E731
     assert torch.equal(open_now(executed), open_now(trained))
+    # The record holds the robot each prediction was made from: the demo's, configuration and all (both end every
+    # motion in its pose's canonical configuration; where a contact pushes back, within 1e-2 rad).
+    np.testing.assert_allclose(np.array([s["fingers"] for s in result.steps]), executed, atol=1e-5)
+    np.testing.assert_allclose(np.array([s["joints"] for s in result.steps]), episode.trajectory.qpos[chain, :7],
+                               atol=1e-2)
+    assert [s["cue_seen"] for s in result.steps] == list(episode.trajectory.info["button_pressed"][chain])
+    assert result.closed_loop_decision["outcome"] == "right", result.closed_loop_decision
+
+
+class _Task:
+    """The two things ``closed_loop_decision`` reads of a task: its variation and its decision targets."""
+
+    def __init__(self, variation: int):
+        self.variation = torch.tensor([variation])
+
+    def decision_targets(self) -> torch.Tensor:  # (1, V=2, K=2, 3): a hover and a grasp over two places
+        return torch.tensor([[[[0.0, 0.0, 0.1], [0.0, 0.0, 0.0]], [[0.0, 0.3, 0.1], [0.0, 0.3, 0.0]]]])
+
+
+def _step(position, cue_seen: bool) -> dict:
+    return {"position": list(position), "cue_seen": cue_seen}
+
+
+def test_the_closed_loop_decision_is_the_first_post_cue_target_near_a_variation():
+    from eval.rollout import closed_loop_decision
+
+    trace = [_step((0.0, 0.3, 0.1), False),  # before the cue: not a decision, even at a target
+             _step((0.0, 0.15, 0.2), True),  # after it, but between the places: not yet
+             _step((0.01, 0.31, 0.09), True),  # the decision: place 1
+             _step((0.0, 0.0, 0.0), True)]
+    assert closed_loop_decision(_Task(1), trace)["outcome"] == "right"
+    wrong = closed_loop_decision(_Task(0), trace)
+    assert wrong == {"outcome": "wrong", "step": 3, "chosen": 1, "distance_m": 0.0173}
+    assert closed_loop_decision(_Task(0), trace[:2])["outcome"] == "never reached"
 
 
 def test_a_policy_that_stays_put_fails(memorybench_demos):

@@ -13,14 +13,15 @@ def _write(path, data) -> None:
     path.write_text(json.dumps(data))
 
 
-def _closed_loop(task: str, successes: list[bool]) -> dict:
+def _closed_loop(task: str, successes: list[bool], decision: dict | None = None) -> dict:
     episodes = [{"task": task, "seed": 1_000_000 + i, "variation": i % 3, "success": s, "keyframes": 12,
                  "planning_failures": 0, "seconds": 1.0,
                  "subgoals": {"closed": True, "button_pressed": True, "reopened": s, "success": s}}
                 for i, s in enumerate(successes)]
     per_variation = {str(v): sum(e["success"] for e in episodes if e["variation"] == v) / 2 for v in range(3)}
     return {"tasks": {task: {"episodes": len(episodes), "successes": sum(successes),
-                             "success_rate": sum(successes) / len(successes), "per_variation": per_variation}},
+                             "success_rate": sum(successes) / len(successes), "per_variation": per_variation,
+                             "closed_loop_decision": decision}},
             "episodes": {task: episodes}}
 
 
@@ -33,7 +34,8 @@ def _offline(task: str, accuracy: float) -> dict:
 def test_the_table_puts_both_policies_side_by_side(tmp_path, capsys):
     task = "ReopenDrawer-v1"
     runs = tmp_path / "runs"
-    _write(runs / task / "eval_sam2act/none/results.json", _closed_loop(task, [True, False, False, True, False, False]))
+    _write(runs / task / "eval_sam2act/none/results.json", _closed_loop(
+        task, [True, False, False, True, False, False], {"right": 2, "wrong": 3, "never_reached": 1, "accuracy": 0.4}))
     _write(runs / task / "eval_sam2act_plus/none/results.json", _closed_loop(task, [True] * 6))
     _write(runs / task / "offline_sam2act/offline.json", _offline(task, 0.3333))
     _write(runs / task / "offline_sam2act_plus/offline.json", _offline(task, 1.0))
@@ -56,6 +58,8 @@ def test_the_table_puts_both_policies_side_by_side(tmp_path, capsys):
     assert plain["training"]["augment"] == {"enabled": True, "yaw_range_deg": 0.0}  # from the run's config.yaml
     md = (tmp_path / "results/memorybench_cpu.md").read_text()
     assert "| ReopenDrawer-v1 | SAM2Act+ | **100** (6/6) (84) |" in md and "(48)" in md
+    assert plain["closed_loop_decision"]["accuracy"] == 0.4 and plus["closed_loop_decision"] is None
+    assert "| 40 (2 / 3 / 1) |" in md and "– (not recorded)" in md
     assert "SAM2Act+" in capsys.readouterr().out
     assert plain["training"]["curve"] == [[500, {"fine_cm_median": 3.4, "memory_decision": 0.33}],
                                           [1000, {"fine_cm_median": 0.8, "memory_decision": 0.33}]]

@@ -90,3 +90,28 @@ def test_the_arm_comes_home_to_the_same_configuration_from_anywhere(goal_xyz):
     qpos = env.unwrapped.agent.robot.get_qpos()[0, :7].numpy()
     assert np.abs(qpos - REST_QPOS).max() < 2 * SETTLE_TOLERANCE, (goal_xyz, qpos - REST_QPOS)
     env.close()
+
+
+def _joints_after(env, waypoints: list[tuple[float, float, float]], path_independent: bool) -> np.ndarray:
+    env.reset(seed=0)
+    arm = ScriptedArm(env)
+    arm.path_independent = path_independent
+    for xyz in waypoints:
+        arm.move(arm.top_down_pose(np.array(xyz)))
+    return env.unwrapped.agent.robot.get_qpos()[0, :7].numpy()
+
+
+def test_the_joints_at_a_pose_do_not_depend_on_the_path():
+    """A 7-DoF arm reaches a pose in a whole family of configurations; where a screw plan leaves it depends on the
+    path. On MemoryBench (the path is the variation) every motion ends in the pose's canonical configuration:
+    two different ways to the same pose leave the same joints (measured 4e-5 rad; 0.06 rad without)."""
+    env = gym.make("PutBlockBack-v1", obs_mode="none", render_backend="none", control_mode="pd_joint_pos")
+    assert env.unwrapped.PATH_INDEPENDENT_ARM
+    goal = (0.02, 0.10, 0.12)
+    routes = ([(0.15, -0.15, 0.25), goal], [(-0.10, 0.25, 0.08), (0.05, 0.20, 0.15), goal])
+    canonical = [_joints_after(env, route, path_independent=True) for route in routes]
+    spread = np.abs(canonical[0] - canonical[1]).max()
+    assert spread < 1e-3, spread
+    raw = [_joints_after(env, route, path_independent=False) for route in routes]
+    assert np.abs(raw[0] - raw[1]).max() > 10 * max(spread, 1e-4), "these routes should end apart without it"
+    env.close()

@@ -192,6 +192,28 @@ def test_the_robot_at_the_cue_is_the_same_in_every_variation(cue_demos):
         assert all(len(_undecided_keyframes(*runs[0])) >= 2 for runs in demos.values())
 
 
+def test_the_decision_targets_are_where_the_demonstrators_decide(cue_demos):
+    """Closed-loop evaluation scores a policy's memory decision by the task's ``decision_targets`` (where the
+    decision motions of each variation go): the demonstrators' first memory-decision keyframe lies within 1 cm of
+    its own variation's, and every memory-decision keyframe is nearest its own variation's, farther than
+    ``DECISION_RADIUS`` from any other's."""
+    from eval.rollout import DECISION_RADIUS
+
+    env_id, demos = cue_demos
+    env = make_state_env(env_id)
+    for seed, runs in demos.items():
+        for variation, (traj, kf) in enumerate(runs):
+            env.reset(**traj.reset_kwargs)
+            targets = env.unwrapped.decision_targets()[0].numpy()  # (V, K, 3)
+            decisions = kf.tcp_pose[kf.memory_decision, :3]
+            distance = np.linalg.norm(targets[None] - decisions[:, None, None], axis=3).min(axis=2)  # (D, V)
+            assert distance[0, variation] < 0.01, (env_id, seed, variation, distance[0])
+            others = np.delete(distance, variation, axis=1)
+            assert (distance.argmin(axis=1) == variation).all() and others.min() > DECISION_RADIUS, (
+                env_id, seed, variation, distance)
+    env.close()
+
+
 def _scene_signature(env_id: str, u) -> np.ndarray:
     """What the scene looks like apart from the robot: drawer openings, or block positions (order-free)."""
     if env_id == "ReopenDrawer-v1":
@@ -265,3 +287,85 @@ def test_variations_look_identical_after_the_cue_and_differ_before(cue_demos):
 def _changed_pixels(a: np.ndarray, b: np.ndarray, threshold: float = 40.0) -> int:
     """Pixels (over all cameras) whose colour differs by more than ``threshold`` in some channel."""
     return int((np.abs(a - b).max(axis=-1) > threshold).sum())
+
+
+# ---------------------------------------------------------------------- the executor, not the demonstrator
+def _keyframe_replay(env, traj, kf, rng: np.random.Generator) -> list[dict]:
+    """Replays the demo's keyframe targets through ``KeyframeExecutor`` (what closed-loop evaluation runs) with the
+    errors a policy makes before the cue, drawn from ``rng`` (so they differ between variations): free-space targets
+    up to 1 cm off, the drawer pushed to 3-15 mm ajar instead of shut, the block set down up to 2 cm off its spot.
+    -> the env state (numpy) at every observation: 0 at the reset, k + 1 at keyframe k."""
+    from eval.rollout import KeyframeExecutor
+
+    env.reset(**traj.reset_kwargs)
+    executor = KeyframeExecutor(env)
+    states = [map_nested(env.unwrapped.get_state_dict(), lambda x: x.cpu().numpy())]
+    # Action j reaches keyframe j: the first from the reset state, then each keyframe's target.
+    actions = [(kf.tcp_pose[0], kf.gripper_open[0], kf.ignore_collision[0])] + [
+        (kf.target_pose[k], kf.target_gripper_open[k], kf.target_ignore_collision[k]) for k in range(len(kf) - 1)]
+    cue = _undecided_keyframes(traj, kf)[0]
+    grasp = int(np.argmax(~kf.gripper_open))  # the first keyframe with the hand closed: on the handle / the block
+    release = grasp + int(np.argmax(kf.target_gripper_open[grasp:]))  # the hand opens there again
+    place_xy = kf.tcp_pose[release, :2]
+    drawer = traj.env_id == "ReopenDrawer-v1"
+    ajar = rng.uniform(0.003, 0.015)
+    set_down_off = rng.uniform(-1, 1, 2) * 0.02 / np.sqrt(2)
+    for j, (pose, gripper_open, ignore) in enumerate(actions):
+        position = pose[:3].copy()
+        if j <= cue:  # predicted from an observation before the cue
+            if drawer and j == grasp + 1:  # the push stops short: ajar, not 12 mm past shut
+                position[1] -= 0.012 + ajar
+            elif not drawer and grasp < j <= release + 1 and np.linalg.norm(position[:2] - place_xy) < 0.03:
+                position[:2] += set_down_off  # carrying to, setting down at and lifting off the spot
+            elif not ignore:
+                offset = rng.normal(size=3)
+                position += offset / np.linalg.norm(offset) * rng.uniform(0.0, 0.01)
+        executor.act(position, pose[3:], bool(gripper_open), bool(ignore))
+        states.append(map_nested(env.unwrapped.get_state_dict(), lambda x: x.cpu().numpy()))
+    return states
+
+
+@pytest.fixture(scope="module")
+def executor_replays(cue_demos):
+    """Every demo of ``cue_demos`` replayed by ``_keyframe_replay`` -> (env_id, {seed: [(states, cue, decision
+    observation) per variation]})."""
+    env_id, demos = cue_demos
+    env = gym.make(env_id, obs_mode="none", render_backend="none", control_mode="pd_joint_pos")
+    replays = {}
+    for seed, runs in demos.items():
+        replays[seed] = []
+        for variation, (traj, kf) in enumerate(runs):
+            states = _keyframe_replay(env, traj, kf, np.random.default_rng([seed, variation]))
+            undecided = _undecided_keyframes(traj, kf)
+            replays[seed].append((states, int(undecided[0]) + 1, int(undecided[-1]) + 1))
+    env.close()
+    return env_id, replays
+
+
+@pytest.mark.render
+def test_the_executor_leaves_no_trace_of_the_variation_after_the_cue(executor_replays):
+    """What a memoryless policy sees after the cue must not depend on how it got there. The demos' keyframe poses,
+    replayed through the closed-loop executor with a policy's errors before the cue (which differ between
+    variations), leave at the cue and at the observation the first memory decision is predicted from: the arm's
+    joints within 2e-3 rad (canonical configurations: before, 0.08-0.1 rad), the scene within 0.5 mm (soft-close
+    drawers and locating fixtures: before, a drawer 3-15 mm ajar, a block 2 cm off), and renders of the static
+    cameras as alike as the demonstrators' (``test_variations_look_identical_after_the_cue_and_differ_before``)."""
+    env_id, replays = executor_replays
+    render_env = gym.make(env_id, obs_mode="rgb+depth", render_backend="cpu", control_mode="pd_joint_pos")
+    u = render_env.unwrapped
+    for seed, runs in replays.items():
+        render_env.reset(seed=seed, options={"reconfigure": True, "variation": 0})
+        assert all(cue == runs[0][1] and decision == runs[0][2] for _, cue, decision in runs), (seed, runs)
+        for when in ("cue", "decision"):
+            at = [states[cue if when == "cue" else decision] for states, cue, decision in runs]
+            qpos = np.stack([s["articulations"]["panda"][0, 13:22] for s in at])
+            spread = np.ptp(qpos, axis=0)
+            assert spread[:7].max() < 2e-3 and spread[7:].max() < 1e-4, (env_id, seed, when, spread)
+            scene = _signature_spread(env_id, u, at)
+            assert scene < 0.0005, f"{env_id} seed {seed} at the {when}: scenes differ by {scene * 1000:.2f} mm"
+        images_start = [_render_static_cameras(render_env, states[0]) for states, _, _ in runs]
+        images_after = [_render_static_cameras(render_env, states[decision]) for states, _, decision in runs]
+        changed_start = max(_changed_pixels(a, images_start[0]) for a in images_start[1:])
+        changed_after = max(_changed_pixels(a, images_after[0]) for a in images_after[1:])
+        assert changed_after < 0.2 * changed_start, (env_id, seed, changed_start, changed_after)
+    render_env.close()

@@ -19,6 +19,8 @@ import torch
 from mani_skill.utils.structs.articulation import Articulation
 from mani_skill.utils.structs.pose import Pose
 
+from sam2act_ms.models.rotation import quaternion_to_matrix
+
 from tasks.base import CAMERA_NAMES, DEFAULT_CAMERA_SIZE, TabletopTaskEnv, balanced_variation  # noqa: F401
 
 # Button geometry (metres). Pressed means the cap moved down more than 3 mm, as in MemoryBench.
@@ -88,6 +90,74 @@ class MemoryBenchEnv(TabletopTaskEnv):
     ``variation_anchors``. They build each object named in their Colosseum config at ``self.object_scale(name)``.
     """
 
+    PATH_INDEPENDENT_ARM = True
+
+    # ------------------------------------------------------------------ locating fixtures (the block tasks)
+    def located_blocks(self) -> list[tuple[str, float]]:
+        """(actor attribute name, half size) of each block the fixtures locate; none by default."""
+        return []
+
+    def fixture_sites(self) -> torch.Tensor:
+        """(num_envs, S, 2) xy of the locating fixtures' centres."""
+        return torch.zeros(self.num_envs, 0, 2, device=self.device)
+
+    def _initialize_episode(self, env_idx: torch.Tensor, options: dict) -> None:
+        if not hasattr(self, "_handled"):
+            self._handled = torch.zeros(self.num_envs, len(self.located_blocks()), dtype=torch.bool,
+                                        device=self.device)
+        self._handled[env_idx] = False
+        super()._initialize_episode(env_idx, options)
+
+    def _after_simulation_step(self) -> None:
+        self._locate_blocks()
+        super()._after_simulation_step()
+
+    def _locate_blocks(self) -> None:
+        """Set every released block that has come to rest within a fixture's capture range exactly onto it.
+
+        Where a policy sets a block down (a few millimetres either way) otherwise depends on the path it came by,
+        which is the variation: after the cue the block would show it. A block never lifted is left where the
+        episode put it (PutBlockBack's start jitter)."""
+        sites = self.fixture_sites()
+        tcp = self.agent.tcp.pose.p
+        for i, (name, half) in enumerate(self.located_blocks()):
+            block = getattr(self, name)
+            pose = block.pose
+            self._handled[:, i] |= pose.p[:, 2] > half + LIFTED_ABOVE
+            distance = torch.linalg.norm(sites - pose.p[:, None, :2], dim=2)  # (B, S)
+            nearest = distance.argmin(dim=1)
+            site = sites[torch.arange(self.num_envs, device=self.device), nearest]
+            rotation = quaternion_to_matrix(pose.q)
+            square = (rotation.abs().amax(dim=1) > np.cos(np.radians(FIXTURE_ALIGN_DEG))).all(dim=1)
+            resting = ((pose.p[:, 2] - half).abs() < RESTING_HEIGHT) \
+                & (torch.linalg.norm(block.linear_velocity, dim=1) < RESTING_SPEED[0]) \
+                & (torch.linalg.norm(block.angular_velocity, dim=1) < RESTING_SPEED[1])
+            clear = torch.linalg.norm(tcp - pose.p, dim=1) > FIXTURE_CLEARANCE
+            located = torch.zeros(self.num_envs, 3, device=self.device)
+            located[:, :2], located[:, 2] = site, half
+            off = (pose.p - located).abs().amax(dim=1) > 1e-6
+            snap = self._handled[:, i] & resting & clear & square & off & (distance.amin(dim=1) < ON_SPOT_XY)
+            if snap.any():  # set for every env at once (GPU sims set whole batches): the others keep theirs
+                keep = ~snap[:, None]
+                identity = torch.tensor([1.0, 0.0, 0.0, 0.0], device=self.device).expand(self.num_envs, 4)
+                linear, angular = block.linear_velocity, block.angular_velocity
+                block.set_pose(Pose.create_from_pq(torch.where(keep, pose.p, located),
+                                                   torch.where(keep, pose.q, identity)))
+                block.set_linear_velocity(torch.where(keep, linear, 0.0))
+                block.set_angular_velocity(torch.where(keep, angular, 0.0))
+
+    def get_state_dict(self) -> dict:
+        state = super().get_state_dict()
+        state["task"]["handled"] = self._handled.clone()
+        return state
+
+    def set_state_dict(self, state: dict, env_idx: torch.Tensor | None = None) -> None:
+        super().set_state_dict(state, env_idx)
+        handled = state.get("task", {}).get("handled")
+        if handled is not None:
+            self._handled[slice(None) if env_idx is None else env_idx] = torch.as_tensor(
+                handled, device=self.device).bool()
+
     @property
     def instruction(self) -> str:
         """The standardized language instruction; it never names the answer."""
@@ -115,6 +185,15 @@ class MemoryBenchEnv(TabletopTaskEnv):
         ``p + anchors[j] - anchors[v]`` in variation ``j``. Open-loop evaluation scores a memory decision by which
         of these versions a prediction lies nearest."""
         raise NotImplementedError
+
+    # Where, relative to the variation's anchor, the motions of a memory decision go (the demonstrators' waypoints:
+    # tests/test_tasks.py checks them): closed-loop evaluation scores a policy's first post-cue decision by them.
+    DECISION_OFFSETS: tuple[tuple[float, float, float], ...] = ((0.0, 0.0, 0.0),)
+
+    def decision_targets(self) -> torch.Tensor:
+        """(num_envs, V, K, 3): the K decision targets of every variation (``DECISION_OFFSETS`` from its anchor)."""
+        offsets = torch.tensor(self.DECISION_OFFSETS, dtype=torch.float32, device=self.device)
+        return self.variation_anchors()[:, :, None, :] + offsets
 
     # ------------------------------------------------------------------ success
     def button_pressed_now(self) -> torch.Tensor:
@@ -151,6 +230,16 @@ BLOCK_HALF = 0.02
 PATCH_HALF = (0.045, 0.045, 0.001)
 ON_SPOT_XY = 0.03  # a block is on a patch / at a spot when its centre is this close in xy and it rests on the table
 LEFT_SPOT_XY = 0.05  # a block has left a spot when its centre is farther than this
+# Locating fixtures (the centre and the patches of the block tasks): a block that has been lifted and is set down
+# again comes to rest exactly on the fixture's square when it lands within ON_SPOT_XY of its centre, turned within
+# FIXTURE_ALIGN_DEG of square (a cube: any of its 24 square orientations), and the hand is clear of it.
+FIXTURE_ALIGN_DEG = 15.0
+FIXTURE_CLEARANCE = 0.08  # m from the TCP to the block centre: open fingers (4 cm + 1 cm pad) clear a corner (2.9 cm)
+LIFTED_ABOVE = 0.01  # m above its resting height: the block has been picked up (the fixture acts from then on)
+RESTING_HEIGHT = 0.002  # m: the block rests on the table when its centre is this close to its resting height
+RESTING_SPEED = (0.01, 0.1)  # m/s, rad/s: and it moves slower than this
+# The block tasks' memory decisions: hovers 7-13 cm above the block's place and the grasp / release at it.
+BLOCK_DECISION_OFFSETS = ((0.0, 0.0, 0.07), (0.0, 0.0, 0.10), (0.0, 0.0, 0.13), (0.0, 0.0, 0.0))
 
 
 def build_patch(scene, name: str, color: Sequence[float], xy: Sequence[float], scale: float = 1.0):

@@ -3,6 +3,9 @@
 Once the block sits at the centre, nothing in the scene says which of the four patches it came from.
 Variations: which of the four patches holds the block at the start (placed up to ``START_JITTER`` off the patch
 centre in x and y, drawn per seed; the same offset in every variation of a seed).
+The centre and the patches are locating fixtures (``MemoryBenchEnv._locate_blocks``): once moved, the block
+comes to rest exactly on the square it is set down within 3 cm of, so the scene after the cue does not show the
+path the block came by. The block's start offset stays until it is moved.
 Success: latched ``left_patch``, ``at_center`` and ``button_pressed`` (each polled at every physics step), and at
 the end the block rests on its original patch and is not grasped.
 """
@@ -12,8 +15,8 @@ import torch
 
 from mani_skill.utils.registration import register_env
 
-from tasks.memorybench.base import (MemoryBenchEnv, build_block, build_patch, left_spot, on_spot, place_blocks,
-                                    points_on_table, tensor_from_choices)
+from tasks.memorybench.base import (BLOCK_DECISION_OFFSETS, MemoryBenchEnv, build_block, build_patch, left_spot,
+                                    on_spot, place_blocks, points_on_table, tensor_from_choices)
 
 CENTER_XY = (0.02, 0.10)
 PATCH_OFFSET = 0.13
@@ -36,6 +39,7 @@ START_JITTER = 0.01
 @register_env("PutBlockBack-v1", max_episode_steps=1200)
 class PutBlockBackEnv(MemoryBenchEnv):
     NUM_VARIATIONS = len(PATCH_XY)
+    DECISION_OFFSETS = BLOCK_DECISION_OFFSETS
     INSTRUCTION = ("move the block on the color patch to the center, then press the button, "
                    "and finally move the block back to where it was placed")
     SUBGOALS = ("left_patch", "at_center", "button_pressed")
@@ -50,6 +54,13 @@ class PutBlockBackEnv(MemoryBenchEnv):
         offset = torch.as_tensor(self._batched_episode_rng[env_idx].uniform(-START_JITTER, START_JITTER, size=2),
                                  dtype=torch.float32, device=self.device)  # (len(env_idx), 2): x, y
         place_blocks(self.block, self.start_patch_xy()[env_idx] + offset, self.block_half("block"))
+
+    def located_blocks(self) -> list[tuple[str, float]]:
+        return [("block", self.block_half("block"))]
+
+    def fixture_sites(self) -> torch.Tensor:
+        """(num_envs, 5, 2): the centre and the four patches locate the block once it has been moved."""
+        return torch.tensor((CENTER_XY, *PATCH_XY), device=self.device).expand(self.num_envs, -1, -1)
 
     def start_patch_xy(self) -> torch.Tensor:
         """(num_envs, 2) xy of the patch the block started on."""

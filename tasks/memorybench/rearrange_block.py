@@ -3,6 +3,8 @@ the block that was not moved (the one that started on a patch) to the centre.
 
 The two blocks look the same, so once both sit on patches only memory tells which one has not been moved yet.
 Variations: which of the two patches holds a block at the start (the other block starts at the centre).
+The centre and the patches are locating fixtures (``MemoryBenchEnv._locate_blocks``): a moved block comes to
+rest exactly on the square it is set down within 3 cm of, so the scene after the cue does not show the path.
 Success: latched ``center_block_left``, ``button_pressed`` and ``patch_block_left`` (polled at every physics step),
 and at the end the centre block rests on the formerly empty patch, the patch block rests at the centre, and
 neither is grasped.
@@ -13,8 +15,8 @@ import torch
 
 from mani_skill.utils.registration import register_env
 
-from tasks.memorybench.base import (MemoryBenchEnv, build_block, build_patch, left_spot, on_spot, place_blocks,
-                                    points_on_table, tensor_from_choices)
+from tasks.memorybench.base import (BLOCK_DECISION_OFFSETS, MemoryBenchEnv, build_block, build_patch, left_spot,
+                                    on_spot, place_blocks, points_on_table, tensor_from_choices)
 
 CENTER_XY = (0.02, 0.10)
 PATCH_XY = ((0.02, -0.04), (0.02, 0.24))
@@ -25,6 +27,7 @@ BLOCK_COLOR = (0.95, 0.5, 0.05, 1)
 @register_env("RearrangeBlock-v1", max_episode_steps=1200)
 class RearrangeBlockEnv(MemoryBenchEnv):
     NUM_VARIATIONS = len(PATCH_XY)
+    DECISION_OFFSETS = BLOCK_DECISION_OFFSETS
     INSTRUCTION = ("Move the block not on the patch to the empty patch, then press the button, "
                    "then move the block that has not been moved off the patch")
     SUBGOALS = ("center_block_left", "button_pressed", "patch_block_left")
@@ -41,6 +44,13 @@ class RearrangeBlockEnv(MemoryBenchEnv):
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
         place_blocks(self.patch_block, self.occupied_patch_xy()[env_idx], self.block_half("patch_block"))
         place_blocks(self.center_block, self.center_xy()[env_idx], self.block_half("center_block"))
+
+    def located_blocks(self) -> list[tuple[str, float]]:
+        return [("patch_block", self.block_half("patch_block")), ("center_block", self.block_half("center_block"))]
+
+    def fixture_sites(self) -> torch.Tensor:
+        """(num_envs, 3, 2): the centre and both patches locate a block that has been moved."""
+        return torch.tensor((CENTER_XY, *PATCH_XY), device=self.device).expand(self.num_envs, -1, -1)
 
     def occupied_patch_xy(self) -> torch.Tensor:
         """(num_envs, 2) xy of the patch that holds a block at the start."""

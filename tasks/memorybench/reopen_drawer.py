@@ -2,6 +2,11 @@
 
 After the drawer is closed all three drawers look alike, so which one to reopen can only come from memory.
 Variations: which drawer (0 bottom, 1 middle, 2 top) starts open.
+The drawers are soft-close: within ``CLOSED_BELOW`` of shut a spring (``SOFT_CLOSE_STIFFNESS``, preloaded past the
+stop) pulls a drawer fully shut, as real runners do, so a drawer left ajar within the ``closed`` tolerance is shut
+to the stop by the next observation and does not show which one it was (a policy does not push with the
+demonstrators' overshoot). The spring force is a function of the drawer's opening alone: saved and restored states
+play on exactly.
 Success (ordered, latched at every physics step): ``closed`` (that drawer within 2 cm of shut), then
 ``button_pressed``, then ``reopened`` (that drawer open more than 15 cm); the other drawers must be shut at the end.
 """
@@ -36,6 +41,11 @@ OPEN_Q = 0.20
 CLOSED_BELOW = 0.02
 REOPENED_ABOVE = 0.15
 NUM_DRAWERS = 3
+# Soft close: force -k (q + preload) on a drawer opened less than CLOSED_BELOW. At the stop it is 8 N, above the
+# runners' friction (coefficient 0.3 on a 2.2 kg drawer: 6.6 N), so a drawer let go of anywhere under 2 cm is shut
+# within 3 control steps (0.15 s; measured); pulling it open, the hand works against 8-16 N for the first 2 cm.
+SOFT_CLOSE_STIFFNESS = 400.0  # N/m
+SOFT_CLOSE_PRELOAD = 0.02  # m past the stop
 
 
 def cabinet_pose() -> sapien.Pose:
@@ -122,6 +132,8 @@ class ReopenDrawerEnv(MemoryBenchEnv):
     INSTRUCTION = "Close the opened drawer, push the button, and then open the previous drawer again"
     SUBGOALS = ("closed", "button_pressed", "reopened")
     ORDERED_SUBGOALS = True
+    # In front of the shut handle (by the pull's length and an 8 cm pre-grasp), before it, at it, and pulled open.
+    DECISION_OFFSETS = ((0.0, -(OPEN_Q + 0.08), 0.0), (0.0, -0.08, 0.0), (0.0, 0.0, 0.0), (0.0, -OPEN_Q, 0.0))
 
     def _load_task_objects(self, options: dict) -> None:
         self.cabinet = build_cabinet(self.scene, scale=self.object_scale("cabinet"))
@@ -132,6 +144,11 @@ class ReopenDrawerEnv(MemoryBenchEnv):
         qpos[torch.arange(b, device=self.device), self._variation[env_idx]] = OPEN_Q
         self.cabinet.set_qpos(qpos)
         self.cabinet.set_qvel(torch.zeros(b, NUM_DRAWERS, device=self.device))
+
+    def _before_simulation_step(self) -> None:
+        q = self.cabinet.get_qpos()
+        pull = torch.where(q < CLOSED_BELOW, -SOFT_CLOSE_STIFFNESS * (q + SOFT_CLOSE_PRELOAD), torch.zeros_like(q))
+        self.cabinet.set_qf(pull)
 
     def drawer_qpos(self) -> torch.Tensor:
         """(num_envs, 3) opening of each drawer in metres (0 = shut)."""
