@@ -1,5 +1,6 @@
 # sam2act-ms: `make demo` runs the main job end to end on the CPU defaults; `make test` runs the test suite.
-# Both bootstrap the machine first (Mesa lavapipe for SAPIEN, .venv with the project), idempotently.
+# Every target but clean bootstraps the machine first (Mesa lavapipe for SAPIEN, .venv), idempotently.
+# What each target does and how long it takes: README.md; the detail: docs/.
 PY := .venv/bin/python
 export OMP_NUM_THREADS ?= 2
 DEMO_EPISODES ?= 20
@@ -14,7 +15,7 @@ setup:
 	@bash scripts/setup.sh
 
 # One intra-op thread: the resume tests compare weights bit for bit, and with OMP_NUM_THREADS=2 a resumed run was
-# seen to differ from an uninterrupted one at the 1e-8 level (not yet traced; see the README's Tests section).
+# seen to differ from an uninterrupted one at the 1e-8 level (not yet traced; see docs/training.md, Resume).
 test: setup
 	OMP_NUM_THREADS=1 $(PY) -m pytest -q
 
@@ -32,8 +33,8 @@ demo: setup
 	$(PY) -m eval.memorybench --runs runs/demo --out runs/demo/memorybench
 
 # The published numbers (results/memorybench_cpu.{json,md}): every MemoryBench task at CPU scale, one after the
-# other, with the sizes they were measured with (README), and the random-pose baseline. Resumable: each step skips
-# what is done; rows of results/memorybench_cpu.json whose runs are gone (an earlier session's) are kept.
+# other, with the sizes they were measured with (docs/results.md), and the random-pose baseline. Resumable: each
+# step skips what is done; rows of results/memorybench_cpu.json whose runs are no longer in runs/ are kept.
 reproduce: setup
 	REPRO_STAGE1_STEPS=3000 REPRO_STAGE2_STEPS=1000 bash scripts/reproduce_task.sh ReopenDrawer-v1
 	REPRO_TRAIN_EPISODES=100 REPRO_STAGE1_EPISODES=20 REPRO_STAGE1_STEPS=2000 REPRO_STAGE2_STEPS=1500 \
@@ -42,7 +43,8 @@ reproduce: setup
 		bash scripts/reproduce_task.sh RearrangeBlock-v1
 	$(PY) -m eval --checkpoint random --tasks ReopenDrawer-v1 PutBlockBack-v1 RearrangeBlock-v1 --episodes 30 \
 		--out runs/memorybench/random
-	$(PY) -m eval.memorybench --runs runs/memorybench --out results/memorybench_cpu
+	$(PY) -m eval.memorybench --runs runs/memorybench --out results/memorybench_cpu \
+		--publish-weights results/weights --readme README.md
 
 gallery: setup
 	$(PY) -m tasks.demo_gallery --out docs

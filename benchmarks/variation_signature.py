@@ -16,7 +16,7 @@ the button) and the robot's joints. It prints, per task,
   features whose per-variation means spread by at least ``--floor`` (mm, degrees, mrad; standardized, a 1e-6
   difference would otherwise be decisive). It says whether the state carries a trace of the variation above that
   floor, the same from seed to seed: an upper bound on what a memoryless policy could use, not a prediction
-  (SAM2Act used a 0.3 mm / 1 degree trace on PutBlockBack's session-9 demos, not a 0.2 mm one on RearrangeBlock's);
+  (SAM2Act used a 0.3 mm / 1 degree trace on PutBlockBack's earlier demos, not a 0.2 mm one on RearrangeBlock's);
 * the features whose per-variation means differ most against their spread within a variation: what the trace is.
 
 Training seeds by default (from 0); nothing here is tuned on test seeds. Numbers, no assertions.

@@ -1,7 +1,8 @@
-"""Closed-loop evaluation of a trained SAM2Act / SAM2Act+ checkpoint on its tasks.
+"""Closed-loop evaluation of a trained SAM2Act / SAM2Act+ checkpoint (or its published weights) on its tasks.
 
     python -m eval --checkpoint runs/stage2/checkpoints/last.pt [--tasks ReopenDrawer-v1 ...] [--episodes 25]
                    [--seed-start 1000000] [--max-keyframes 25] [--perturbation light_color] [--out runs/eval]
+    python -m eval --checkpoint results/weights/ReopenDrawer-v1/sam2act_plus.safetensors --seed-start 2000000
 
 Episodes use the test seeds (from 1,000,000; demos are generated from 0). Each finished episode is committed as
 <out>/<setting>/<task>/seed_<seed>.json, so a rerun skips it (when it came from the same checkpoint); its
@@ -198,8 +199,9 @@ def evaluate(checkpoint: str, tasks: list[str] | None, episodes: int, seed_start
 def build_parser():
     parser = make_parser("eval", __doc__)
     parser.add_argument("--checkpoint", required=True,
-                        help="a trainer checkpoint (stage 1 or stage 2), or `random` for the random-pose baseline "
-                             "(eval/baselines.py; give --tasks)")
+                        help="a trainer checkpoint (stage 1 or stage 2), published weights (a .safetensors file "
+                             "of python -m eval.publish, its JSON beside it), or `random` for the random-pose "
+                             "baseline (eval/baselines.py; give --tasks)")
     parser.add_argument("--tasks", nargs="*", default=None, metavar="TASK",
                         help="tasks to evaluate (default: the tasks the checkpoint was trained on)")
     parser.add_argument("--episodes", type=positive_int, default=25, help="test episodes per task")

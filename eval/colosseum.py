@@ -10,7 +10,7 @@ then has the paper's shape: per task x factor success and each factor's task-ave
 listed in the suite's (the paper's table's) order; a result for a factor that does not apply to its task (the
 task's ``configs/colosseum/<task>.yaml``) is an error, not a silent cell.
 
-Averaging convention (the one stated in the README):
+Averaging convention (stated in docs/evaluation.md):
 
 - Per task and factor, the signed relative change against the task's baseline:
   ``change% = 100 * (SR_factor - SR_none) / SR_none``. It is signed: a perturbation can raise success.

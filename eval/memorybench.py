@@ -12,13 +12,24 @@ and ``sam2act_plus``; and the random-pose baseline's closed loop of every task, 
                                "closed_loop_decision": {"right", "wrong", "never_reached", "accuracy"},
                                "subgoals": {name: share of episodes}, "open_loop": {..},
                                "training": {"steps", "seconds", "steps_per_second", "augment": {..},
-                                            "curve": [[step, {..}], ..]}},
+                                            "curve": [[step, {..}], ..]},
+                               "provenance": {"commit", "dirty", "demonstrator_versions", "machine",
+                                              "test_seeds", "wall_seconds": {"training", "evaluation"}},
+                               "weights": {"path", "sha256"} | null},
                    "sam2act_plus": {...}, "random": {...}}, ...}
 
-``<out>.md``: the same as a table beside the paper's numbers, and ``<out>_curves.png``: the in-training open-loop
-metrics (``run.eval_every`` on the validation demos) of both stages, per task.
+``provenance`` comes from the stage's ``summary.json`` (the commit and machine it trained on, its demos'
+demonstrator versions, its wall time) and the closed loop's records (the test seeds, the evaluation's wall time);
+the random baseline has no training, so only the latter. ``weights`` names the published weights of the policy
+(``eval.publish``) when ``--publish-weights DIR`` wrote them, as ``DIR/<task>/<policy>.safetensors`` from the
+checkpoint the closed loop evaluated, and is null otherwise: a row says explicitly whether it has weights.
 
-``make reproduce`` may span several sessions whose ``runs/`` folder is not kept, so a row found in ``<out>.json``
+``<out>.md``: the same as a table beside the paper's numbers, with each row's commit (short; "–" for rows from
+before commits were recorded), and ``<out>_curves.png``: the in-training open-loop metrics (``run.eval_every`` on
+the validation demos) of both stages, per task. ``--readme PATH`` also puts the table between the lines
+``<!-- memorybench-table:start -->`` and ``<!-- memorybench-table:end -->`` of that file.
+
+``make reproduce`` may span machines or days whose ``runs/`` folder is not kept, so a row found in ``<out>.json``
 but not in ``--runs`` is kept (and named on stdout); a row found in ``--runs`` replaces it. The curves picture
 shows the tasks whose rows have their curves (rows written before curves were recorded have none, and are named on
 stdout); when no task has them, the existing picture is left as it is.
@@ -30,9 +41,10 @@ import json
 import sys
 from pathlib import Path
 
-from sam2act_ms.utils.cli import InputError, input_errors, make_parser
+from sam2act_ms.utils.cli import InputError, check_input_file, check_output_dir, input_errors, make_parser
 from sam2act_ms.utils.config import load_yaml
 from sam2act_ms.utils.io import write_bytes_atomic, write_json_atomic
+from sam2act_ms.utils.provenance import short_commit
 
 POLICIES = {"sam2act": "stage1", "sam2act_plus": "stage2"}
 BASELINE = "random"  # <runs>/random/: ``python -m eval --checkpoint random`` over every task
@@ -42,6 +54,7 @@ PAPER = {  # SAM2Act paper, Table 3 (MemoryBench success, %)
     "PutBlockBack-v1": {"sam2act": 35, "sam2act_plus": 100},
     "RearrangeBlock-v1": {"sam2act": 82, "sam2act_plus": 99},
 }
+README_MARKERS = ("<!-- memorybench-table:start -->", "<!-- memorybench-table:end -->")
 
 
 def _read(path: Path) -> dict | None:
@@ -62,15 +75,62 @@ def closed_loop_row(results: dict | None, task: str) -> dict | None:
     for name in episodes[0]["subgoals"] if episodes else []:
         if name not in ("success",):
             subgoals[name] = round(sum(bool(e["subgoals"].get(name)) for e in episodes) / len(episodes), 4)
+    provenance = {"commit": None, "dirty": None, "demonstrator_versions": None, "machine": None,
+                  "test_seeds": seed_ranges([e["seed"] for e in episodes]),
+                  "wall_seconds": {"training": None, "evaluation": round(sum(e["seconds"] for e in episodes), 1)}}
     return {"success": summary["success_rate"], "episodes": summary["episodes"],
             "per_variation": summary["per_variation"], "subgoals": subgoals,
             "closed_loop_decision": summary.get("closed_loop_decision"),
-            "memory_decision": None, "open_loop": None, "training": None}
+            "memory_decision": None, "open_loop": None, "training": None, "provenance": provenance, "weights": None}
 
 
-def policy_row(task_dir: Path, task: str, policy: str) -> dict | None:
-    """One policy's numbers on one task, or None when its closed-loop results are missing."""
-    row = closed_loop_row(_read(task_dir / f"eval_{policy}" / "none" / "results.json"), task)
+def seed_ranges(seeds: list[int]) -> str:
+    """[1000000, 1000001, 1000002, 1000005] -> "1000000-1000002, 1000005"."""
+    runs: list[list[int]] = []
+    for seed in sorted(seeds):
+        if runs and seed == runs[-1][1] + 1:
+            runs[-1][1] = seed
+        else:
+            runs.append([seed, seed])
+    return ", ".join(str(a) if a == b else f"{a}-{b}" for a, b in runs)
+
+
+def training_provenance(row: dict, summary: dict) -> None:
+    """Fill ``row["provenance"]`` from a stage's ``summary.json`` (what older trainers did not record stays None)."""
+    code = summary.get("code") or {}
+    row["provenance"].update(commit=code.get("commit"), dirty=code.get("dirty"), machine=summary.get("machine"),
+                             demonstrator_versions=summary.get("demonstrator_versions"))
+    row["provenance"]["wall_seconds"]["training"] = summary.get("seconds")
+
+
+def publish_row(row: dict, task_dir: Path, task: str, policy: str, evaluated: dict, weights_dir: Path) -> None:
+    """Publish the policy's ``<stage>/checkpoints/last.pt`` to ``<weights_dir>/<task>/<policy>.safetensors``
+    (``eval.publish``), after checking it is the checkpoint its closed loop evaluated (``evaluated``: the results'
+    ``checkpoint``, same step and save time), and name it in ``row["weights"]`` (``{"path", "sha256"}``). A
+    trainer that did not record its demonstrator versions leaves them to what ``eval.publish`` finds."""
+    from eval.publish import publish_state
+    from sam2act_ms.models.checkpoint import load_checkpoint
+
+    checkpoint = task_dir / POLICIES[policy] / "checkpoints" / "last.pt"
+    if not checkpoint.is_file():
+        raise InputError(f"--publish-weights: {checkpoint} is missing; the weights of {task} {policy} cannot be "
+                         "published")
+    state = load_checkpoint(checkpoint)
+    if (state["step"], state.get("saved_at")) != (evaluated.get("step"), evaluated.get("saved_at")):
+        raise InputError(f"--publish-weights: {checkpoint} (step {state['step']}) is not the checkpoint "
+                         f"{task_dir / f'eval_{policy}'} evaluated (step {evaluated.get('step')}); evaluate it again")
+    out = weights_dir / task / f"{policy}.safetensors"
+    record = publish_state(state, out)
+    row["weights"] = {"path": str(out), "sha256": record["sha256"]}
+    provenance = row["provenance"]
+    provenance["demonstrator_versions"] = provenance["demonstrator_versions"] or record["demonstrator_versions"]
+
+
+def policy_row(task_dir: Path, task: str, policy: str, weights_dir: Path | None = None) -> dict | None:
+    """One policy's numbers on one task, or None when its closed-loop results are missing; with ``weights_dir``
+    its weights are published there (``publish_row``)."""
+    results = _read(task_dir / f"eval_{policy}" / "none" / "results.json")
+    row = closed_loop_row(results, task)
     if row is None:
         return None
     offline = _read(task_dir / f"offline_{policy}" / "offline.json")
@@ -86,10 +146,13 @@ def policy_row(task_dir: Path, task: str, policy: str) -> dict | None:
     train = _read(task_dir / POLICIES[policy] / "summary.json")
     if train is not None:
         row["training"] = {k: train.get(k) for k in ("steps", "seconds", "steps_per_second")}
+        training_provenance(row, train)
         config = task_dir / POLICIES[policy] / "config.yaml"
         if config.is_file():  # the SE(3) augmentation the stage trained with (the one setting the tasks differ in)
             row["training"]["augment"] = load_yaml(config).get("augment")
         row["training"]["curve"] = learning_curve(task_dir / POLICIES[policy] / "metrics.jsonl", task)
+    if weights_dir is not None:
+        publish_row(row, task_dir, task, policy, results["checkpoint"], weights_dir)
     return row
 
 
@@ -107,14 +170,15 @@ def learning_curve(metrics: Path, task: str) -> list[list]:
     return points
 
 
-def collect(runs: Path, previous: dict | None = None) -> tuple[dict, list[str]]:
-    """-> (table, the "task policy" rows kept from ``previous`` because ``runs`` lacks them)."""
+def collect(runs: Path, previous: dict | None = None, weights_dir: Path | None = None) -> tuple[dict, list[str]]:
+    """-> (table, the "task policy" rows kept from ``previous`` because ``runs`` lacks them). With ``weights_dir``
+    the weights of every trained row found in ``runs`` are published there."""
     if not runs.is_dir():
         raise InputError(f"--runs {runs} is not a folder; run `make reproduce` (or scripts/reproduce_task.sh) first")
     baseline = _read(runs / BASELINE / "none" / "results.json")
     found: dict[str, dict] = {}
     for task_dir in sorted(p for p in runs.iterdir() if p.is_dir() and p.name != BASELINE):
-        rows = {policy: policy_row(task_dir, task_dir.name, policy) for policy in POLICIES}
+        rows = {policy: policy_row(task_dir, task_dir.name, policy, weights_dir) for policy in POLICIES}
         found[task_dir.name] = {policy: row for policy, row in rows.items() if row is not None}
     if not any(found.values()) and baseline is None:
         raise InputError(f"--runs {runs} holds no task with closed-loop results (<task>/eval_<policy>/none/ or "
@@ -142,8 +206,9 @@ def _pct(x: float | None) -> str:
 
 def markdown(table: dict) -> str:
     lines = ["| task | policy | success % (paper) | per variation % | closed-loop decision % (right / wrong / "
-             "never) | open-loop memory decision % (chance) | open-loop median cm | training steps, minutes |",
-             "|---|---|---|---|---|---|---|---|"]
+             "never) | open-loop memory decision % (chance) | open-loop median cm | training steps, minutes | "
+             "commit |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for task, rows in table.items():
         for policy, row in rows.items():
             paper = PAPER.get(task, {}).get(policy, "–")
@@ -159,8 +224,21 @@ def markdown(table: dict) -> str:
                                                            f"{d['never_reached']})")
             lines.append(f"| {task} | {name} | **{_pct(row['success'])}** ({successes}/{row['episodes']}) "
                          f"({paper}) | {per} | {closed} | {_pct(row['memory_decision'])} "
-                         f"({chance}) | {ol.get('fine_cm_median', '–')} | {train.get('steps', '–')}, {minutes} |")
+                         f"({chance}) | {ol.get('fine_cm_median', '–')} | {train.get('steps', '–')}, {minutes} | "
+                         f"{short_commit(row.get('provenance'))} |")
     return "\n".join(lines) + "\n"
+
+
+def readme_with_table(path: Path, table_md: str) -> str:
+    """The text of ``path`` with the lines between its two ``README_MARKERS`` lines replaced by ``table_md``;
+    :class:`InputError` unless each marker is there once, on a line of its own, the start before the end."""
+    lines = check_input_file(path, "--readme").read_text().splitlines(keepends=True)
+    found = [[i for i, line in enumerate(lines) if line.strip() == marker] for marker in README_MARKERS]
+    if [len(f) for f in found] != [1, 1] or found[0][0] > found[1][0]:
+        raise InputError(f"--readme {path}: needs the line {README_MARKERS[0]} and, below it, the line "
+                         f"{README_MARKERS[1]}, once each, around the table; found {[len(f) for f in found]}")
+    start, end = found[0][0], found[1][0]
+    return "".join(lines[:start + 1]) + table_md + "".join(lines[end:])
 
 
 def learning_curves(table: dict) -> tuple[dict[str, dict[str, list[list]]], list[str]]:
@@ -210,13 +288,26 @@ def main(argv: list[str] | None = None) -> int:
     parser = make_parser("eval.memorybench", __doc__)
     parser.add_argument("--runs", default="runs/memorybench", help="the per-task run folders of make reproduce")
     parser.add_argument("--out", default="results/memorybench_cpu", help="writes <out>.json and <out>.md")
+    parser.add_argument("--publish-weights", default=None, metavar="DIR",
+                        help="also publish each trained row's weights as DIR/<task>/<policy>.safetensors (e.g. "
+                             "results/weights); default: none, the rows found in --runs then say weights: null")
+    parser.add_argument("--readme", default=None, metavar="PATH",
+                        help="also write the table between the memorybench-table start and end marker lines of "
+                             "this file (e.g. README.md); default: no file")
     args = parser.parse_args(argv)
     out = Path(args.out)
     with input_errors(parser):
-        table, kept = collect(Path(args.runs), _read(out.with_suffix(".json")))
+        if args.readme is not None:
+            readme_with_table(Path(args.readme), "")  # the markers are checked before anything is written
+        if args.publish_weights is not None:
+            check_output_dir(args.publish_weights, "--publish-weights")
+        weights_dir = None if args.publish_weights is None else Path(args.publish_weights)
+        table, kept = collect(Path(args.runs), _read(out.with_suffix(".json")), weights_dir)
     out.parent.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out.with_suffix(".json"), table)
     write_bytes_atomic(out.with_suffix(".md"), markdown(table).encode())
+    if args.readme is not None:
+        write_bytes_atomic(args.readme, readme_with_table(Path(args.readme), markdown(table)).encode())
     if kept:
         print(f"kept from the earlier {out.with_suffix('.json')} (not in {args.runs}): {', '.join(kept)}")
     curves, missing = learning_curves(table)

@@ -83,7 +83,8 @@ def _tasks_with_episodes(root: Path) -> list[str]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m eval.offline", description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
-    parser.add_argument("--checkpoint", required=True, help="a trainer checkpoint (stage 1 or stage 2)")
+    parser.add_argument("--checkpoint", required=True,
+                        help="a trainer checkpoint (stage 1 or stage 2) or published weights (.safetensors)")
     parser.add_argument("--demos", required=True, help="demos root holding <task>/episodes (held-out test demos)")
     parser.add_argument("--tasks", nargs="+", default=None,
                         help="default: the checkpoint's tasks that the demos hold, else every task they hold")

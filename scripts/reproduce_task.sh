@@ -18,7 +18,7 @@ STAGE1_STEPS=${REPRO_STAGE1_STEPS:-3000}
 STAGE2_STEPS=${REPRO_STAGE2_STEPS:-1000}
 AUGMENT_YAW_DEG=${REPRO_AUGMENT_YAW_DEG:-45}     # yaw range (degrees) of the SE(3) augmentation, both stages (RVT-2: 45)
 EVAL_EVERY=${REPRO_EVAL_EVERY:-500}
-STAGE2_AUGMENT=${REPRO_STAGE2_AUGMENT:-false}    # one SE(3) draw per window (PutBlockBack needs it, see README)
+STAGE2_AUGMENT=${REPRO_STAGE2_AUGMENT:-false}    # one SE(3) draw per window (PutBlockBack needs it, see docs/results.md)
 WORKERS=${REPRO_WORKERS:-1}
 STAGE2_PROCS=${REPRO_STAGE2_PROCS:-1}            # stage-2 processes (torchrun, one thread and one window each per step)
 

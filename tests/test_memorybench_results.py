@@ -64,10 +64,13 @@ def test_the_table_puts_both_policies_side_by_side(tmp_path, capsys):
     assert plain["training"]["curve"] == [[500, {"fine_cm_median": 3.4, "memory_decision": 0.33}],
                                           [1000, {"fine_cm_median": 0.8, "memory_decision": 0.33}]]
     assert (tmp_path / "results/memorybench_cpu_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # a summary of a trainer that did not record its commit: "–"; without --publish-weights: weights null
+    assert plain["provenance"]["commit"] is None and plain["weights"] is None and plus["weights"] is None
+    assert plain["provenance"]["test_seeds"] == "1000000-1000005" and md.splitlines()[2].endswith("| – |")
 
 
-def test_rows_of_an_earlier_session_are_kept_and_the_random_baseline_joins_the_table(tmp_path, capsys):
-    """runs/ does not survive a session: a rerun of one task replaces its rows and keeps the others'."""
+def test_rows_whose_runs_are_gone_are_kept_and_the_random_baseline_joins_the_table(tmp_path, capsys):
+    """runs/ may not survive until the next run: a rerun of one task replaces its rows and keeps the others'."""
     out = tmp_path / "results/memorybench_cpu"
     first = tmp_path / "runs1"
     for task in ("ReopenDrawer-v1", "PutBlockBack-v1"):
@@ -128,3 +131,69 @@ def test_missing_runs_are_one_clear_line(tmp_path, capsys):
     with pytest.raises(SystemExit):
         memorybench.main(["--runs", str(tmp_path / "empty"), "--out", str(tmp_path / "out")])
     assert "holds no task with closed-loop results" in capsys.readouterr().err
+
+
+CODE = {"commit": "0123456789abcdef0123456789abcdef01234567", "dirty": True}
+MACHINE = {"platform": "Linux-x86_64", "cpus": 2, "python": "3.11.7", "torch": "2.14.1"}
+
+
+def _trained_run(task_dir, policy: str, stage: str, step: int, saved_at: float) -> None:
+    """A policy's closed loop, its stage's summary (with provenance) and the checkpoint the closed loop evaluated."""
+    import torch
+
+    results = _closed_loop(task_dir.name, [True, False] * 3)
+    results["checkpoint"] = {"path": "elsewhere/last.pt", "stage": stage, "step": step, "saved_at": saved_at}
+    _write(task_dir / f"eval_{policy}/none/results.json", results)
+    _write(task_dir / f"{stage}/summary.json", {"steps": step, "seconds": 600.0, "steps_per_second": 1.0, "code": CODE,
+                                                "machine": MACHINE, "demonstrator_versions": {task_dir.name: ["v7"]}})
+    (task_dir / f"{stage}/checkpoints").mkdir(parents=True)
+    torch.save({"stage": stage, "step": step, "saved_at": saved_at, "model": {"w": torch.arange(4.0)},
+                "model_config": {}, "optimizer": {}, "config": {"run": {"steps": step}},
+                "data": {"tasks": [task_dir.name]}, "code": CODE}, task_dir / f"{stage}/checkpoints/last.pt")
+
+
+def test_rows_record_their_provenance_publish_their_weights_and_fill_the_readme(tmp_path, capsys):
+    from sam2act_ms.models.published import check_published, sha256_file
+
+    task, runs, out = "ReopenDrawer-v1", tmp_path / "runs", tmp_path / "results/memorybench_cpu"
+    _trained_run(runs / task, "sam2act", "stage1", 3000, 11.0)
+    _trained_run(runs / task, "sam2act_plus", "stage2", 1000, 12.0)
+    _write(out.with_suffix(".json"), {"PutBlockBack-v1": {"sam2act": {  # a row from before provenance was recorded
+        "success": 0.2, "episodes": 30, "per_variation": {"0": 0.2}, "subgoals": {}, "memory_decision": None,
+        "open_loop": None, "training": None}}})
+    readme = tmp_path / "README.md"
+    before, after = "# Title\n\nText.\n<!-- memorybench-table:start -->\n", "<!-- memorybench-table:end -->\nMore.\n"
+    readme.write_text(before + "| an old table |\n" + after)
+    weights = tmp_path / "results/weights"
+    assert memorybench.main(["--runs", str(runs), "--out", str(out), "--publish-weights", str(weights),
+                             "--readme", str(readme)]) == 0
+
+    table = json.loads(out.with_suffix(".json").read_text())
+    row = table[task]["sam2act_plus"]
+    assert row["provenance"] == {"commit": CODE["commit"], "dirty": True, "demonstrator_versions": {task: ["v7"]},
+                                 "machine": MACHINE, "test_seeds": "1000000-1000005",
+                                 "wall_seconds": {"training": 600.0, "evaluation": 6.0}}
+    path = weights / task / "sam2act_plus.safetensors"
+    assert row["weights"] == {"path": str(path), "sha256": sha256_file(path)}
+    assert check_published(path)["network"] == "SAM2Act+" and check_published(path)["step"] == 1000
+    assert check_published(weights / task / "sam2act.safetensors")["network"] == "SAM2Act"
+    md = out.with_suffix(".md").read_text()
+    assert md.count("| 0123456 (dirty) |") == 2 and "| PutBlockBack-v1 | SAM2Act |" in md
+    assert [line for line in md.splitlines() if "PutBlockBack" in line][0].endswith("| – |")  # no commit recorded
+    assert readme.read_text() == before + md + after
+    capsys.readouterr()
+
+    readme.write_text("no markers\n")
+    out.with_suffix(".json").unlink()
+    with pytest.raises(SystemExit) as exit_info:
+        memorybench.main(["--runs", str(runs), "--out", str(out), "--readme", str(readme)])
+    assert exit_info.value.code == 2 and "<!-- memorybench-table:start -->" in capsys.readouterr().err
+    assert not out.with_suffix(".json").exists()  # checked before anything is written
+
+    results = runs / task / "eval_sam2act/none/results.json"  # the closed loop of another checkpoint
+    evaluated = json.loads(results.read_text())
+    evaluated["checkpoint"]["step"] = 2500
+    results.write_text(json.dumps(evaluated))
+    with pytest.raises(SystemExit):
+        memorybench.main(["--runs", str(runs), "--out", str(out), "--publish-weights", str(weights)])
+    assert "stage1/checkpoints/last.pt (step 3000) is not the checkpoint" in capsys.readouterr().err

@@ -13,10 +13,12 @@ import torch
 from torch import nn
 from torch.optim.lr_scheduler import LRScheduler
 
+from sam2act_ms.data.replay import demonstrator_versions
 from sam2act_ms.models.checkpoint import load_checkpoint
 from sam2act_ms.utils.cli import InputError
 from sam2act_ms.utils.config import to_dict
 from sam2act_ms.utils.io import atomic_path
+from sam2act_ms.utils.provenance import code_state
 from trainer.config import compare_configs
 from trainer.distributed import Dist, all_ranks, rank_generators
 from trainer.optim import restore_optimizer
@@ -33,10 +35,12 @@ def checkpoint_path(run_dir: str | Path, step: int | None = None) -> Path:
 
 
 def replay_info(replay) -> dict:
-    """What a policy trained on ``replay`` expects of its observations (stored in its checkpoints)."""
+    """What a policy trained on ``replay`` expects of its observations, and which demonstrators made its demos
+    (stored in its checkpoints)."""
     rgb = replay.transitions["obs", "sensor_data", replay.cameras[0], "rgb"]
     return {"cameras": replay.cameras, "image_size": int(rgb.shape[1]), "tasks": replay.env_ids,
-            "instructions": replay.instructions, "replay_digest": replay.record["digest"]}
+            "instructions": replay.instructions, "replay_digest": replay.record["digest"],
+            "demonstrator_versions": demonstrator_versions(replay.record)}
 
 
 def capture_rng(generators: dict[str, torch.Generator]) -> dict:
@@ -60,8 +64,9 @@ def save_checkpoint(stage: str, step: int, config: Any, model_config: Any, model
                     generators: dict[str, torch.Generator], replay, ctx: Dist, train_seconds: float) -> None:
     """Called on every rank (it gathers every rank's RNG); rank 0 atomically writes ``last.pt`` and, every
     ``run.checkpoint_every`` steps, a ``step_<n>.pt`` copy: everything a resume needs, what the evaluator must
-    reproduce (cameras, image size, tasks, instructions), and ``train_seconds``, the wall time of the steps so far
-    over every run that led here (a resumed run's summary reports the whole)."""
+    reproduce (cameras, image size, tasks, instructions), the code it was trained with (``code``: commit, dirty),
+    and ``train_seconds``, the wall time of the steps so far over every run that led here (a resumed run's summary
+    reports the whole)."""
     rng = all_ranks(capture_rng(generators), ctx)
     if not ctx.is_main:
         return
@@ -70,7 +75,7 @@ def save_checkpoint(stage: str, step: int, config: Any, model_config: Any, model
         "stage": stage, "step": step, "config": to_dict(config), "model_config": to_dict(model_config),
         "data": replay_info(replay),
         "model": model.state_dict(), "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
-        "rng": rng, "saved_at": time.time(), "train_seconds": train_seconds,
+        "rng": rng, "saved_at": time.time(), "train_seconds": train_seconds, "code": code_state(),
     }
     last = checkpoint_path(run_dir)
     with atomic_path(last) as tmp:

@@ -12,6 +12,7 @@ from tqdm import tqdm
 
 from sam2act_ms.utils.image import encode_png
 from sam2act_ms.utils.io import atomic_path, write_bytes_atomic, write_json_atomic
+from sam2act_ms.utils.provenance import code_state, machine
 from trainer.checkpoint import checkpoint_path
 from trainer.config import config_yaml
 from trainer.distributed import Dist, mean_over_ranks
@@ -31,6 +32,7 @@ class RunLog:
         self.last: dict[str, float] = {}
         self.last_eval: dict[str, float] | None = None
         self.t0 = time.perf_counter()
+        self.code = code_state()  # read now, at the start: what this run trains with (checkpoints record it too)
         if ctx.is_main:
             from torch.utils.tensorboard import SummaryWriter
 
@@ -77,7 +79,8 @@ class RunLog:
 
     def finish(self, done: int, interrupted: bool, extra: dict) -> dict:
         """Closes the writers -> the run summary (rank 0 also writes it to ``summary.json``): ``seconds`` over
-        every run that led to step ``done``, ``steps_per_second`` of this one."""
+        every run that led to step ``done``, ``steps_per_second`` of this one, and where it ran: ``code`` (commit,
+        dirty) and ``machine`` (``sam2act_ms.utils.provenance``)."""
         self.bar.close()
         seconds = time.perf_counter() - self.t0
         summary = {"stage": self.stage, "steps": done, "target_steps": self.run.steps, "resumed_from": self.start,
@@ -86,7 +89,8 @@ class RunLog:
                    "steps_per_second": (round((done - self.start) / seconds, 3)
                                         if seconds > 0 and done > self.start else None),
                    "final": self.last, **({} if self.last_eval is None else {"eval": self.last_eval}),
-                   "checkpoint": str(checkpoint_path(self.run.dir)), **extra}
+                   "checkpoint": str(checkpoint_path(self.run.dir)), "code": self.code, "machine": machine(),
+                   **extra}
         if self.writer is not None:
             self.writer.close()
             write_json_atomic(self.run_dir / "summary.json", summary)

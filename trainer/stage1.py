@@ -16,6 +16,7 @@ import torch
 from tensordict import TensorDict
 from torch import nn
 
+from sam2act_ms.data.replay import demonstrator_versions
 from sam2act_ms.geometry import project_to_views
 from sam2act_ms.models.config import load_model_config
 from sam2act_ms.models.policy import SAM2ActPolicy, build_policy
@@ -112,7 +113,8 @@ def train(cfg: Stage1Config) -> dict:
                     logger.warning("stopped at step %d; run the same command again to resume", step)
                     break
         return record.finish(step, stopped, {"batch_size": cfg.batch_size, "transitions": len(replay),
-                                             "tasks": replay.env_ids})
+                                             "tasks": replay.env_ids,
+                                             "demonstrator_versions": demonstrator_versions(replay.record)})
     finally:
         close_distributed()
 

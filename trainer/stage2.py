@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import torch
 from tensordict import TensorDict
 
+from sam2act_ms.data.replay import demonstrator_versions
 from sam2act_ms.geometry import project_to_views
 from sam2act_ms.models.sam2act_plus import SAM2ActPlus, build_sam2act_plus, load_plus_config
 from sam2act_ms.utils.cli import InputError
@@ -144,7 +145,8 @@ def train(cfg: Stage2Config) -> dict:
                     log.warning("stopped at step %d; run the same command again to resume", step)
                     break
         return record.finish(step, stopped, {"windows": cfg.windows, "window": window, "init": cfg.init,
-                                             "chains": len(replay.chain_lengths()), "tasks": replay.env_ids})
+                                             "chains": len(replay.chain_lengths()), "tasks": replay.env_ids,
+                                             "demonstrator_versions": demonstrator_versions(replay.record)})
     finally:
         close_distributed()
 

@@ -39,7 +39,7 @@ from tensordict import TensorDict
 from tqdm import tqdm
 
 from sam2act_ms.data.episode import Episode, map_nested
-from sam2act_ms.data.episode_file import EPISODES_DIRNAME, CorruptEpisodeError, load_episode
+from sam2act_ms.data.episode_file import EPISODES_DIRNAME, CorruptEpisodeError, episode_paths, load_episode
 from sam2act_ms.utils.io import write_json_atomic
 
 log = logging.getLogger(__name__)
@@ -223,5 +223,18 @@ def build_replay(task_dirs: Sequence[str | Path], out_dir: str | Path, cameras: 
     return out_dir
 
 
+def demonstrator_versions(record: dict) -> dict[str, list[str]]:
+    """The ``demonstrator_version`` (``tasks.generate``) of the demos a replay was built from, read from their
+    commit records: ``{env_id: sorted versions}`` (one each unless the demos mix code; ``"unrecorded"`` for a demo
+    of code that predates the field). ``record``: the replay's ``replay.json``. Raises ``FileNotFoundError`` when
+    a source episode is gone."""
+    versions: dict[str, set[str]] = {task["env_id"]: set() for task in record["tasks"]}
+    for episode in record["episodes"]:
+        task = record["tasks"][episode["task"]]
+        block = json.loads(episode_paths(task["task_dir"], episode["seed"])["json"].read_text())["sam2act_ms"]
+        versions[task["env_id"]].add(block.get("demonstrator_version") or "unrecorded")
+    return {env_id: sorted(found) for env_id, found in versions.items()}
+
+
 __all__ = ["OBS_CAMERA_KEYS", "RECORD_NAME", "REPLAY_FORMAT", "STORAGE_NAME", "EpisodePlan", "build_replay",
-           "episode_transitions", "plan_episode"]
+           "demonstrator_versions", "episode_transitions", "plan_episode"]

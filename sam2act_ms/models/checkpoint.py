@@ -1,17 +1,28 @@
-"""Reading the trainer's checkpoints: ``load_checkpoint`` (the raw record) and ``load_policy`` (a stage-1
-checkpoint as SAM2Act, a stage-2 one as SAM2Act+, ready to act).
+"""Reading the trainer's checkpoints and published weights: ``load_checkpoint`` (the raw record) and
+``load_policy`` (a stage-1 record as SAM2Act, a stage-2 one as SAM2Act+, ready to act).
 
 A checkpoint is a ``torch.save`` dict: ``stage`` (``stage1`` | ``stage2``), ``step``, ``model_config`` (the network's
 config as a dict), ``model`` (its state dict), ``data`` (what its observations must look like: cameras, image
-size, tasks, instructions) and the trainer's resume state (optimizer, schedule, RNG).
+size, tasks, instructions, the demos' ``demonstrator_versions``), ``code`` (the commit it was trained with) and the
+trainer's resume state (optimizer, schedule, RNG). Published weights (``sam2act_ms.models.published``: a
+safetensors file and its JSON) give the same record without the resume state.
+
+Loading never runs code from the file: a checkpoint is unpickled with ``weights_only=True``, which admits tensors,
+their storages and plain containers and numbers, and nothing else. That is all a trainer checkpoint holds (configs
+are stored as dicts, RNG states as uint8 tensors, optimizer and schedule states as dicts of tensors and numbers), so
+no global is allow-listed. A file that is neither is refused with an :class:`InputError` naming it.
 """
 from __future__ import annotations
 
+import pickle
+import re
+import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import torch
 
+from sam2act_ms.models.published import is_safetensors, read_published
 from sam2act_ms.utils.cli import InputError, MissingInputError
 
 if TYPE_CHECKING:
@@ -19,23 +30,40 @@ if TYPE_CHECKING:
     from sam2act_ms.models.sam2act_plus import SAM2ActPlus
 
 STAGES = ("stage1", "stage2")
+_REFUSED = re.compile(r"GLOBAL (\S+)|WeightsUnpickler error:\s*(.+)")  # what torch names
 
 
 def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") -> dict:
-    """The checkpoint record at ``path``; :class:`InputError` when it is not one (naming what is missing)."""
+    """The checkpoint record at ``path`` (a trainer checkpoint or published weights); :class:`InputError` when it
+    is neither (naming what is missing, or what the file would have run)."""
     path = Path(path)
     if not path.is_file():
         raise MissingInputError(f"checkpoint not found: {path}")
-    try:
-        state = torch.load(path, map_location=map_location, weights_only=False)
-    except Exception as e:  # noqa: BLE001 - torch raises several types for a damaged file
-        raise InputError(f"{path} is not a readable checkpoint ({type(e).__name__}: {e})") from e
+    if is_safetensors(path):
+        return read_published(path, map_location)
+    state = _unpickle(path, map_location)
     missing = {"stage", "step", "model", "model_config"} - set(state) if isinstance(state, dict) else {"all"}
     if missing:
         raise InputError(f"{path} is not a sam2act-ms training checkpoint (missing {sorted(missing)})")
     if state["stage"] not in STAGES:
         raise InputError(f"{path}: unknown stage {state['stage']!r}; expected one of {list(STAGES)}")
     return state
+
+
+def _unpickle(path: Path, map_location: str | torch.device) -> object:
+    """``torch.load(weights_only=True)``; a pickle that needs any other object is refused before it is built."""
+    try:
+        with warnings.catch_warnings():  # torch warns about a pickle protocol it then refuses (or reads) anyway
+            warnings.filterwarnings("ignore", "Detected pickle protocol", UserWarning)
+            return torch.load(path, map_location=map_location, weights_only=True)
+    except pickle.UnpicklingError as e:
+        found = _REFUSED.search(str(e))
+        why = str(e).splitlines()[0] if found is None else (
+            f"loading it would call {found[1]}" if found[1] else f"not a weights-only pickle: {found[2].strip()}")
+        raise InputError(f"{path} is not a readable checkpoint: neither safetensors nor a sam2act-ms training "
+                         f"checkpoint ({why}; refused, nothing was run)") from e
+    except Exception as e:  # noqa: BLE001 - torch raises several types for a damaged file
+        raise InputError(f"{path} is not a readable checkpoint ({type(e).__name__}: {e})") from e
 
 
 def checkpoint_info(state: dict) -> dict:
@@ -46,11 +74,11 @@ def checkpoint_info(state: dict) -> dict:
 
 
 def load_policy(path: str | Path, device: str | torch.device = "cpu") -> tuple["SAM2ActPolicy | SAM2ActPlus", dict]:
-    """A stage-1 (SAM2Act) or stage-2 (SAM2Act+) checkpoint -> the policy in eval mode on ``device`` and
-    :func:`checkpoint_info`."""
+    """A stage-1 (SAM2Act) or stage-2 (SAM2Act+) checkpoint or published weights -> the policy in eval mode on
+    ``device`` and :func:`checkpoint_info`."""
     from sam2act_ms.models.policy import SAM2ActPolicy
     from sam2act_ms.models.sam2act_plus import SAM2ActPlus
 
     state = load_checkpoint(path)
     cls = SAM2ActPolicy if state["stage"] == "stage1" else SAM2ActPlus
-    return cls.from_state(state).to(device).eval(), checkpoint_info(state)
+    return cls.from_state(state, path).to(device).eval(), checkpoint_info(state)

@@ -1,4 +1,4 @@
-"""Render the suite's picture for the README: per task, the start and the end of a scripted demonstration.
+"""Render the suite's picture for docs/tasks.md: per task, the start and the end of a scripted demonstration.
 
     python -m tasks.colosseum.gallery --out docs/colosseum_suite.png [--seed 0] [--size 256] [--columns 3]
 """

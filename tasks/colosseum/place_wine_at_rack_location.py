@@ -3,7 +3,7 @@ named compartment of the rack.
 
 A wine bottle (a 6 cm wide, 20 cm tall body with an 8 cm neck) stands on the table near the robot; a wooden rack of
 three upright compartments side by side (10 cm square inside, 10 cm tall walls on a base) stands beyond it. Unlike
-RLBench's rack, which holds the bottle lying down, this one holds it standing (see the README).
+RLBench's rack, which holds the bottle lying down, this one holds it standing (see docs/tasks.md).
 Randomizations: the bottle's position (x in [-0.12, -0.06], y in [0.0, 0.15]); the rack's (x in [0.08, 0.12],
 y in [-0.06, 0.0]).
 Variations: the compartment, as the robot sees it (left, middle, right).

@@ -32,7 +32,7 @@ BLOCK_COLOR = (0.95, 0.5, 0.05, 1)
 # Per-seed offset (m, x and y) of the block from its patch centre at the start. With none, every demo of a variation
 # was the same demo. It also varies the pinch grasp's outcome: the Panda's fingers leave a pinched block 0.2 mm to
 # one side of the jaws and turned 0.2 degrees, or the mirror of that, chosen by the arm's approach; on patches 1 and 3
-# the offset varies the choice from seed to seed, on patches 0 and 2 it does not (measured on 8 seeds; README).
+# the offset varies the choice from seed to seed, on patches 0 and 2 it does not (measured on 8 seeds; docs/results.md).
 START_JITTER = 0.01
 
 
