@@ -31,7 +31,7 @@ FALLBACK_TASK = "PickCube-v1"
 def default_tasks() -> list[str]:
     from mani_skill.utils.registration import REGISTERED_ENVS
 
-    registered = [t for t in getattr(tasks, "TASKS", ()) if t in REGISTERED_ENVS]
+    registered = [t for t in tasks.MEMORYBENCH_TASKS if t in REGISTERED_ENVS]
     return registered or [FALLBACK_TASK]
 
 

@@ -32,7 +32,8 @@ from tqdm import tqdm
 
 import tasks  # noqa: F401  (registers the task pack)
 from sam2act_ms.data.episode import Keyframes
-from sam2act_ms.models.rotation import quaternion_to_euler_xyz
+from sam2act_ms.data.seeds import TRAIN_SEED_START
+from sam2act_ms.geometry.rotation import quaternion_to_euler_xyz
 from tasks.memorybench import MEMORYBENCH_TASKS
 from tasks.recording.recorder import DemoRecorder
 from tasks.solvers.registry import get_demonstrator
@@ -152,7 +153,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tasks", nargs="+", default=list(MEMORYBENCH_TASKS), choices=list(MEMORYBENCH_TASKS))
     parser.add_argument("--seeds", type=int, default=8, help="seeds per task (at least 2)")
-    parser.add_argument("--seed-start", type=int, default=0)
+    parser.add_argument("--seed-start", type=int, default=TRAIN_SEED_START)
     parser.add_argument("--top", type=int, default=5, help="features listed per task")
     parser.add_argument("--floor", type=float, default=0.05,
                         help="use and list only features whose per-variation means spread by this much (mm, deg, mrad)")

@@ -2,6 +2,7 @@
 
     python -m eval --checkpoint runs/stage2/checkpoints/last.pt [--tasks ReopenDrawer-v1 ...] [--episodes 25]
                    [--seed-start 1000000] [--max-keyframes 25] [--perturbation light_color] [--out runs/eval]
+                   [--no-video | --video-episodes 2 --video-every 5 --video-cameras front]
     python -m eval --checkpoint results/weights/ReopenDrawer-v1/sam2act_plus.safetensors --seed-start 2000000
 
 Episodes use the test seeds (from 1,000,000; demos are generated from 0). Each finished episode is committed as
@@ -9,10 +10,15 @@ Episodes use the test seeds (from 1,000,000; demos are generated from 0). Each f
 ``steps`` trace every policy step: the predicted position, quaternion, gripper and ignore-collision flags, the
 coarse branch's point, whether the planner reached the pose, and the TCP pose the arm got to. Writes
 <out>/<setting>/results.json and results.md (success per task and per variation) and a PNG strip of the front
-camera at every keyframe step of the first episodes of each task.
+camera at every keyframe step of the first episodes of each task. The first ``--video-episodes`` episodes of each
+task also get a video, <out>/<setting>/<task>/seed_<seed>.mp4 (H.264; ``eval.video``): the front camera (or all
+cameras tiled) at every keyframe step and every ``--video-every`` control steps between them, with the step, the
+predicted target and the subgoals burned in.
 """
 from __future__ import annotations
 
+import argparse
+import contextlib
 import json
 import logging
 import sys
@@ -32,6 +38,7 @@ from sam2act_ms.utils.io import write_bytes_atomic, write_json_atomic
 
 log = logging.getLogger("eval")
 GALLERY_EPISODES = 2
+VIDEO_EPISODES, VIDEO_EVERY = 2, 5  # defaults of --video-episodes and --video-every (eval.video.VideoOptions)
 
 
 def setting_name(perturbation: list[str] | None) -> str:
@@ -42,6 +49,10 @@ def setting_name(perturbation: list[str] | None) -> str:
 
 def episode_record_path(out: Path, task: str, seed: int) -> Path:
     return out / task / f"seed_{seed:07d}.json"
+
+
+def episode_video_path(out: Path, task: str, seed: int) -> Path:
+    return out / task / f"seed_{seed:07d}.mp4"
 
 
 def load_done(path: Path, checkpoint_id: dict) -> EpisodeResult | None:
@@ -125,13 +136,18 @@ def markdown_table(setting: str, summaries: dict[str, dict]) -> str:
 
 
 def evaluate(checkpoint: str, tasks: list[str] | None, episodes: int, seed_start: int, max_keyframes: int,
-             perturbation: list[str] | None, out: str, device: str = "auto") -> dict:
-    """Run (or resume) the evaluation -> the results dict (also ``<out>/<setting>/results.json``)."""
+             perturbation: list[str] | None, out: str, device: str = "auto",
+             video: VideoOptions | None = None) -> dict:
+    """Run (or resume) the evaluation -> the results dict (also ``<out>/<setting>/results.json``); ``video``:
+    film the first ``video.episodes`` episodes of each task (None: none). A committed episode runs again when its
+    video or its task's gallery is missing (the video does not change the episode)."""
     import torch
 
     from eval import baselines
     from eval.rollout import EpisodeResult, Rollout
+    from eval.video import EpisodeVideo
     from sam2act_ms.models.checkpoint import load_policy
+    from sam2act_ms.utils.device import resolve_device
     from tasks.perturbations.factors import SETTINGS
 
     if episodes < 1 or max_keyframes < 1:
@@ -140,8 +156,7 @@ def evaluate(checkpoint: str, tasks: list[str] | None, episodes: int, seed_start
         unknown = [p for p in perturbation if p not in SETTINGS]
         if unknown:
             raise ValueError(f"unknown perturbation(s) {unknown}; valid: {list(SETTINGS)}")
-    torch_device = torch.device("cuda" if device == "auto" and torch.cuda.is_available() else
-                                ("cpu" if device == "auto" else device))
+    torch_device = resolve_device(device, "--device")
     if checkpoint == baselines.NAME:
         policy, info = baselines.RandomPosePolicy(), {"stage": "baseline", "step": 0, "data": {}}
     else:
@@ -166,8 +181,10 @@ def evaluate(checkpoint: str, tasks: list[str] | None, episodes: int, seed_start
         for seed in tqdm(range(seed_start, seed_start + episodes), desc=f"eval {task}", unit="episode"):
             path = episode_record_path(out_dir, task, seed)
             done = load_done(path, checkpoint_id)
-            in_gallery = seed - seed_start < GALLERY_EPISODES
-            if done is not None and not (in_gallery and need_gallery):
+            in_gallery = need_gallery and seed - seed_start < GALLERY_EPISODES
+            video_path = episode_video_path(out_dir, task, seed)
+            film = video is not None and seed - seed_start < video.episodes and not video_path.exists()
+            if done is not None and not in_gallery and not film:
                 results.append(done)
                 continue
             if rollout is None:
@@ -175,7 +192,8 @@ def evaluate(checkpoint: str, tasks: list[str] | None, episodes: int, seed_start
             frames: list[np.ndarray] | None = [] if in_gallery else None
             if isinstance(policy, baselines.RandomPosePolicy):
                 policy.episode_seed = seed
-            result = rollout.run(policy, seed, max_keyframes, frames)
+            with EpisodeVideo(video_path, video) if film else contextlib.nullcontext() as episode_video:
+                result = rollout.run(policy, seed, max_keyframes, frames, video=episode_video)
             write_json_atomic(path, {"checkpoint": checkpoint_id, "result": asdict(result)})
             results.append(result)
             if frames:
@@ -215,6 +233,16 @@ def build_parser():
     parser.add_argument("--out", default="runs/eval", help="output folder, one <setting>/ folder per perturbation")
     parser.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"],
                         help="where the policy runs (auto: cuda when available)")
+    parser.add_argument("--video", action=argparse.BooleanOptionalAction, default=True,
+                        help="write <out>/<setting>/<task>/seed_<seed>.mp4 for the first --video-episodes episodes "
+                             "of each task")
+    parser.add_argument("--video-episodes", type=positive_int, default=VIDEO_EPISODES,
+                        help="episodes filmed per task and setting")
+    parser.add_argument("--video-every", type=positive_int, default=VIDEO_EVERY,
+                        help="control steps between two video frames while the arm moves (rendering them is "
+                             "the cost of a video)")
+    parser.add_argument("--video-cameras", choices=["front", "all"], default="front",
+                        help="the front camera, or all cameras tiled")
     return parser
 
 
@@ -243,10 +271,9 @@ def check_arguments(args) -> None:
         check_input_file(args.checkpoint, "--checkpoint")
     check_output_dir(args.out, "--out")
     if args.device == "cuda":
-        import torch
+        from sam2act_ms.utils.device import resolve_device
 
-        if not torch.cuda.is_available():
-            raise InputError("--device cuda: no CUDA device is available; use auto or cpu")
+        resolve_device(args.device, "--device")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -255,8 +282,12 @@ def main(argv: list[str] | None = None) -> int:
     with input_errors(parser):
         check_arguments(args)
         logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
+        from eval.video import VideoOptions
+
+        video = VideoOptions(args.video_episodes, args.video_every, args.video_cameras == "all") if args.video \
+            else None
         report = evaluate(args.checkpoint, args.tasks, args.episodes, args.seed_start, args.max_keyframes,
-                          args.perturbation, args.out, args.device)
+                          args.perturbation, args.out, args.device, video)
     print(markdown_table(report["setting"], report["tasks"]))
     return 0
 

@@ -3,7 +3,7 @@
     python -m eval.colosseum results.json      # {task: {setting: rate | {seed: success, ...}}}
     python -m eval.colosseum runs/eval/sam2act_plus   # the <setting>/results.json that `python -m eval` wrote
 
-The Colosseum suite (``tasks.colosseum.TASKS``): evaluate a checkpoint trained on the unperturbed suite under each
+The Colosseum suite (``tasks.COLOSSEUM_TASKS``): evaluate a checkpoint trained on the unperturbed suite under each
 setting (``python -m eval --checkpoint C --tasks <suite> --perturbation F --out runs/eval/colosseum``, once per
 setting in ``none``, the factors and ``all``), then ``python -m eval.colosseum runs/eval/colosseum``. The table
 then has the paper's shape: per task x factor success and each factor's task-average signed change. Tasks are
@@ -33,6 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
+from sam2act_ms.data.task_ids import COLOSSEUM_TASKS
 from sam2act_ms.utils.cli import InputError, MissingInputError, input_errors, make_parser
 
 # The factor names come from tasks.perturbations.factors, imported where they are used: importing anything under
@@ -84,9 +85,7 @@ def check_applicable(results: Mapping[str, Mapping[str, object]]) -> None:
 
 def suite_order(tasks: list[str]) -> list[str]:
     """``tasks`` with The Colosseum suite's tasks first, in the paper's table order, then the others as given."""
-    from tasks.colosseum import TASKS as SUITE
-
-    return [t for t in SUITE if t in tasks] + [t for t in tasks if t not in SUITE]
+    return [t for t in COLOSSEUM_TASKS if t in tasks] + [t for t in tasks if t not in COLOSSEUM_TASKS]
 
 
 def colosseum_table(results: Mapping[str, Mapping[str, object]]) -> list[FactorRow]:

@@ -20,6 +20,9 @@ import torch
 
 from eval.open_loop import THRESHOLDS_CM, load_eval_episodes, offline_metrics
 from sam2act_ms.data.episode_file import EPISODES_DIRNAME, CorruptEpisodeError
+from sam2act_ms.data.seeds import TEST_SEED_START
+from sam2act_ms.utils.cli import InputError
+from sam2act_ms.utils.device import resolve_device
 from sam2act_ms.utils.io import write_bytes_atomic, write_json_atomic
 
 # --------------------------------------------------------------------------------------------------- report
@@ -107,13 +110,15 @@ def main(argv: list[str] | None = None) -> int:
     available = _tasks_with_episodes(demos)
     if not available:
         parser.error(f"--demos {args.demos}: holds no <task>/{EPISODES_DIRNAME}/ with committed episodes; generate "
-                     f"them with `python -m tasks.generate --task <id> --seed-start 1000000 --out {args.demos}`")
+                     f"them with `python -m tasks.generate --task <id> --seed-start {TEST_SEED_START} "
+                     f"--out {args.demos}`")
     unknown = [t for t in args.tasks or [] if t not in available]
     if unknown:
         parser.error(f"--tasks {' '.join(unknown)}: not in {args.demos}; it holds episodes of {', '.join(available)}")
-    if args.device == "cuda" and not torch.cuda.is_available():
-        parser.error("--device cuda: no CUDA device is available; use auto or cpu")
-    device = torch.device("cuda" if args.device != "cpu" and torch.cuda.is_available() else "cpu")
+    try:
+        device = resolve_device(args.device, "--device")
+    except InputError as e:
+        parser.error(str(e))
 
     from sam2act_ms.models.checkpoint import load_policy
 

@@ -16,7 +16,7 @@ chain as it does in closed loop. Per task (``overall``) and per keyframe index (
   memoryless policy) the decision is correct when the predicted
   position is nearer the label than any other variation's version of it, ``label + anchors[j] - anchors[v]``
   (``meta["variation_anchors"]``, v = ``meta["variation"]``); reported with its count and the chance level 1/V.
-  Episodes without these fields (demos made before they were recorded) are skipped, with the reason.
+  An episode with a marked keyframe but without these fields is refused when it is loaded.
 
 ``offline_metrics(policy, episodes)`` computes the result dict (the trainer calls it every ``run.eval_every``
 steps on ``data.eval_demos``); ``scalar_metrics`` flattens it to ``<task>/<metric>`` scalars.
@@ -35,6 +35,7 @@ from tqdm import tqdm
 from sam2act_ms.data.episode import Episode, map_nested
 from sam2act_ms.data.episode_file import EPISODES_DIRNAME, iter_episodes
 from sam2act_ms.data.replay import OBS_CAMERA_KEYS, plan_episode
+from sam2act_ms.data.seeds import TEST_SEED_START, VALIDATION_SEED_START
 from sam2act_ms.utils.cli import MissingInputError
 
 THRESHOLDS_CM = (1, 2, 5)
@@ -82,11 +83,13 @@ def load_eval_episodes(root: str | Path, tasks: Sequence[str], max_episodes: int
         folder = root / task / EPISODES_DIRNAME
         if not folder.is_dir():
             raise MissingInputError(f"{folder} does not exist; generate held-out demos with `python -m tasks.generate "
-                                    f"--task {task} --seed-start 1000000 --out {root}`")
+                                    f"--task {task} --seed-start S --out {root}` (S: {VALIDATION_SEED_START} for a "
+                                    f"training run's data.eval_demos, {TEST_SEED_START} for test demos)")
         found = 0
         for episode in tqdm(iter_episodes(root / task), desc=f"load {task}", unit="episode", disable=not progress,
                             total=max_episodes):
             episodes.append(trim_to_chain(episode, cameras))
+            memory_fields(episodes[-1])  # refuse an episode whose memory-decision fields do not fit, before any step
             found += 1
             if max_episodes is not None and found >= max_episodes:
                 break
@@ -112,7 +115,7 @@ class StepResult:
     rotation_deg: float
     gripper_ok: bool
     collision_ok: bool
-    memory_correct: bool | None  # None: not a memory-decision keyframe, or the episode lacks the fields
+    memory_correct: bool | None  # None: not a memory-decision keyframe
 
 
 def rotation_error_deg(q_pred: np.ndarray, q_label: np.ndarray) -> float:
@@ -126,25 +129,27 @@ def rotation_error_deg(q_pred: np.ndarray, q_label: np.ndarray) -> float:
 NO_DECISION = "no keyframe is marked memory_decision"  # a task without a memory decision (e.g. The Colosseum's)
 
 
-def memory_fields(episode: Episode) -> tuple[np.ndarray, np.ndarray, int] | str:
-    """-> (memory_decision (K,) bool, variation anchors (V, 3), variation), or the reason the episode has none."""
-    flags = getattr(episode.keyframes, "memory_decision", None)
+def memory_fields(episode: Episode) -> tuple[np.ndarray, np.ndarray, int] | None:
+    """-> (memory_decision (K,) bool, variation anchors (V, 3), variation), or None when no keyframe is marked a
+    memory decision (``NO_DECISION``). Raises ValueError when the fields do not fit together."""
+    flags = np.asarray(episode.keyframes.memory_decision, dtype=bool)
+    if not flags.any():
+        return None
     anchors = episode.meta.get("variation_anchors")
     variation = episode.meta.get("variation")
-    if flags is None:
-        return "keyframes.memory_decision is missing"
-    if not np.any(flags):
-        return NO_DECISION
+    where = f"{episode.trajectory.env_id} seed {episode.seed}"
     if anchors is None:
-        return "meta variation_anchors is missing"
-    flags = np.asarray(flags, dtype=bool)
+        raise ValueError(f"{where}: marks a memory decision but records no meta variation_anchors; regenerate the "
+                         "demos with tasks.generate")
     anchors = np.asarray(anchors, dtype=np.float64)
     if flags.shape != (len(episode.keyframes),):
-        return f"keyframes.memory_decision has shape {flags.shape}, expected ({len(episode.keyframes)},)"
+        raise ValueError(f"{where}: keyframes.memory_decision has shape {flags.shape}, expected "
+                         f"({len(episode.keyframes)},)")
     if anchors.ndim != 2 or anchors.shape[1] != 3 or len(anchors) < 2:
-        return f"meta variation_anchors has shape {anchors.shape}, expected (V >= 2, 3)"
+        raise ValueError(f"{where}: meta variation_anchors has shape {anchors.shape}, expected (V >= 2, 3)")
     if variation is None or not 0 <= int(variation) < len(anchors):
-        return f"meta variation {variation!r} is not an index into the {len(anchors)} variation anchors"
+        raise ValueError(f"{where}: meta variation {variation!r} is not an index into the {len(anchors)} variation "
+                         "anchors")
     return flags, anchors, int(variation)
 
 
@@ -193,7 +198,7 @@ def episode_steps(policy: Any, episode: Episode, device: torch.device | str = "c
     for i, t in enumerate(chain_frames(episode)):
         k = episode.next_keyframe(int(t))
         assert k == i, (k, i)  # the chain's i-th observation is labelled with keyframe i
-        decision = not isinstance(memory, str) and memory[0].any() and k == int(np.argmax(memory[0]))
+        decision = memory is not None and k == int(np.argmax(memory[0]))
         if decision and clear_memory_at_decision:
             policy.bank.clear()
         position, quaternion, gripper, collision, coarse = predict_step(
@@ -240,28 +245,17 @@ def summarize_steps(steps: Sequence[StepResult]) -> dict:
 
 
 def _memory_summary(episodes: Sequence[Episode], steps: Sequence[list[StepResult]]) -> dict:
-    usable, reasons, chance = 0, defaultdict(list), []
+    usable, chance = 0, []
     for episode, episode_steps_ in zip(episodes, steps):
         fields = memory_fields(episode)
-        if fields == NO_DECISION:
-            continue
-        if isinstance(fields, str):
-            reasons[fields].append(episode.seed)
+        if fields is None:
             continue
         usable += 1
         chance += [1.0 / len(fields[1])] * sum(s.memory_correct is not None for s in episode_steps_)
     decisions = [s.memory_correct for ep in steps for s in ep if s.memory_correct is not None]
-    skipped = sum(len(v) for v in reasons.values())
-    reason = None
-    if reasons:
-        reason = (f"{skipped} of {len(episodes)} episodes skipped: "
-                  + "; ".join(f"{why} (seeds {seeds})" for why, seeds in reasons.items())
-                  + " -- demos made before these fields were recorded; regenerate them with tasks.generate")
-    elif not decisions:
-        reason = NO_DECISION
     return {"accuracy": _round(np.mean(decisions)) if decisions else None, "correct": int(sum(decisions)),
             "count": len(decisions), "chance": _round(np.mean(chance)) if chance else None,
-            "episodes": usable, "skipped_episodes": skipped, "reason": reason}
+            "episodes": usable, "reason": None if decisions else NO_DECISION}
 
 
 def offline_metrics(policy: Any, episodes: Iterable[Episode], device: torch.device | str | None = None,
@@ -289,7 +283,7 @@ def offline_metrics(policy: Any, episodes: Iterable[Episode], device: torch.devi
         length = max(len(ep) for ep in steps)
         per_keyframe = [{"index": i, **summarize_steps([s for s in flat if s.index == i])} for i in range(length)]
         overall = summarize_steps(flat)
-        del overall["memory_decision"]  # the task-level block below has the count, chance and reasons
+        del overall["memory_decision"]  # the task-level block below has the count and chance
         results[task] = {"episodes": len(task_episodes), "seeds": [e.seed for e in task_episodes],
                          "overall": overall, "per_keyframe": per_keyframe,
                          "memory_decision": _memory_summary(task_episodes, steps)}

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
 import gymnasium as gym
 import numpy as np
@@ -20,12 +20,13 @@ import torch
 
 import tasks  # noqa: F401  (registers the task pack)
 from eval.open_loop import predict_step
+from eval.video import EpisodeVideo, Prediction
 from sam2act_ms.data.episode import map_nested
 from sam2act_ms.models.policy import SAM2ActPolicy
 from sam2act_ms.models.sam2act_plus import SAM2ActPlus
 from tasks.planner import PlanningFailed, ScriptedArm
 from tasks.recording.render import ObservationRenderer
-from tasks.memorybench.base import balanced_variation
+from tasks.base import balanced_variation
 
 Policy = SAM2ActPolicy | SAM2ActPlus
 
@@ -80,6 +81,26 @@ class KeyframeExecutor:
         return planned
 
 
+def subgoal_flags(task) -> dict[str, bool]:
+    """The boolean flags of ``task.evaluate()`` now (the latched subgoals, ``success``)."""
+    return {k: bool(v[0]) for k, v in task.evaluate().items() if torch.is_tensor(v) and v.dtype == torch.bool}
+
+
+class _EveryNSteps(gym.Wrapper):
+    """Calls ``callback()`` after every ``n``-th ``step`` (what a video films between keyframes)."""
+
+    def __init__(self, env: gym.Env, n: int, callback: Callable[[], None]):
+        super().__init__(env)
+        self.n, self.callback, self.steps = n, callback, 0
+
+    def step(self, action):
+        out = self.env.step(action)
+        self.steps += 1
+        if self.steps % self.n == 0:
+            self.callback()
+        return out
+
+
 def _cue_seen(task) -> bool:
     """The memory cue (MemoryBench's button press) has happened before this observation."""
     return bool(task.evaluate().get("button_pressed", torch.zeros(1, dtype=torch.bool))[0])
@@ -125,11 +146,30 @@ class Rollout:
         camera.set_state_dict(self.physics.unwrapped.get_state_dict())
         return camera.get_obs()
 
+    def pictures(self, cameras: list[str]) -> dict:
+        """The physics env's current state seen by ``cameras`` only, RGB only: ``{"sensor_data": {camera: {"rgb":
+        (1, H, W, 3) uint8}}, "sensor_param": {camera: ...}}``, as in ``observe()`` (what a video needs between
+        keyframes; ``observe`` draws every camera, depth too)."""
+        camera = self.camera.env.unwrapped
+        camera.set_state_dict(self.physics.unwrapped.get_state_dict())
+        for obj in camera._hidden_objects:
+            obj.hide_visual()
+        camera.scene.update_render(update_sensors=True, update_human_render_cameras=False)
+        seen: dict = {"sensor_data": {}, "sensor_param": {}}
+        for name in cameras:
+            sensor = camera._sensors[name]
+            sensor.capture()
+            seen["sensor_data"][name] = sensor.get_obs(rgb=True, depth=False, position=False, segmentation=False)
+            seen["sensor_param"][name] = sensor.get_params()  # a wrist camera moves
+        return seen
+
     def run(self, policy: Policy, seed: int, max_keyframes: int, frames: list[np.ndarray] | None = None,
-            variation: int | None = None, states: list[dict] | None = None) -> EpisodeResult:
+            variation: int | None = None, states: list[dict] | None = None,
+            video: EpisodeVideo | None = None) -> EpisodeResult:
         """One episode from ``reset(seed=seed)`` in ``variation`` (default: ``balanced_variation(seed)``, so
         consecutive seeds cover the variations evenly); appends the front camera image of each step to ``frames``
-        and the physics state (``get_state_dict()``, numpy) each step was predicted from to ``states``."""
+        and the physics state (``get_state_dict()``, numpy) each step was predicted from to ``states``, and films
+        it into ``video`` (``eval.video``: the cameras are drawn between keyframes only then)."""
         start = time.perf_counter()
         options: dict[str, Any] = {"reconfigure": True}
         num_variations = getattr(self.physics.unwrapped, "num_variations", None)
@@ -141,7 +181,11 @@ class Rollout:
         self.camera.env.reset(seed=seed, options=options)
         task = self.physics.unwrapped
         instruction = task.instruction
-        executor = KeyframeExecutor(self.physics)
+        env = self.physics
+        if video is not None:
+            env = _EveryNSteps(env, video.options.every,
+                               lambda: video.moving(self.pictures(video.cameras), subgoal_flags(task)))
+        executor = KeyframeExecutor(env)
         policy.reset()
         failures, steps = 0, 0
         trace: list[dict] = []
@@ -154,6 +198,11 @@ class Rollout:
             if states is not None:
                 states.append(map_nested(task.get_state_dict(), lambda x: x.cpu().numpy()))
             position, quaternion, want_open, ignore, coarse = predict_step(policy, obs, instruction)
+            if video is not None:
+                if steps == 1:
+                    video.begin(f"{self.env_id} seed {seed} variation {int(task.variation[0])}", obs,
+                                max_keyframes, subgoal_flags(task))
+                video.keyframe(obs, Prediction(steps, position, want_open, ignore), subgoal_flags(task))
             planned = executor.act(position, quaternion, want_open, ignore)
             failures += not planned
             trace.append({**seen, "position": _rounded(position), "quaternion": _rounded(quaternion),
@@ -163,10 +212,14 @@ class Rollout:
             if bool(task.evaluate()["success"][0]):
                 success = True
                 break
-        if frames is not None:
-            frames.append(self.observe()["sensor_data"]["front"]["rgb"][0].cpu().numpy())
+        flags = subgoal_flags(task)
+        if frames is not None or video is not None:
+            last = self.observe()
+            if frames is not None:
+                frames.append(last["sensor_data"]["front"]["rgb"][0].cpu().numpy())
+            if video is not None:
+                video.end(last, flags, steps)
         decision = closed_loop_decision(task, trace) if hasattr(task, "decision_targets") else None
-        flags = {k: bool(v[0]) for k, v in task.evaluate().items() if torch.is_tensor(v) and v.dtype == torch.bool}
         return EpisodeResult(self.env_id, seed, int(task.variation[0]), success, steps, failures,
                              round(time.perf_counter() - start, 2), flags, trace, decision)
 
@@ -175,4 +228,4 @@ class Rollout:
         self.camera.close()
 
 
-__all__ = ["EpisodeResult", "KeyframeExecutor", "Rollout", "closed_loop_decision"]
+__all__ = ["EpisodeResult", "KeyframeExecutor", "Rollout", "closed_loop_decision", "subgoal_flags"]

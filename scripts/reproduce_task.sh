@@ -12,6 +12,8 @@ OUT=${REPRO_OUT:-runs/memorybench}/$TASK
 DATA=${REPRO_DATA:-data/memorybench}
 TRAIN_EPISODES=${REPRO_TRAIN_EPISODES:-20}       # training demos, seeds 0..N-1 (stage 2 trains on all of them)
 STAGE1_EPISODES=${REPRO_STAGE1_EPISODES:-$TRAIN_EPISODES}  # stage 1 trains on the first N of them
+# Seed ranges: sam2act_ms/data/seeds.py (TRAIN_SEED_START 0, VALIDATION_SEED_START 900000, TEST_SEED_START 1000000);
+# the literals below are those.
 VAL_EPISODES=${REPRO_VAL_EPISODES:-9}            # in-training open-loop metrics, seeds from 900000
 TEST_EPISODES=${REPRO_TEST_EPISODES:-30}         # measured only: seeds from 1000000, variations cycled
 STAGE1_STEPS=${REPRO_STAGE1_STEPS:-3000}

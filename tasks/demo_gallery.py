@@ -46,7 +46,7 @@ def render_task_strip(env_id: str, seed: int = 0, size: int = 384) -> np.ndarray
 def main(argv: list[str] | None = None) -> int:
     parser = make_parser("tasks.demo_gallery", __doc__)
     parser.add_argument("--out", type=Path, default=Path("docs"), help="folder for the task_<name>.png pictures")
-    parser.add_argument("--task", nargs="*", default=list(tasks.TASKS), choices=list(tasks.TASKS),
+    parser.add_argument("--task", nargs="*", default=list(tasks.MEMORYBENCH_TASKS), choices=list(tasks.MEMORYBENCH_TASKS),
                         help="tasks to picture")
     parser.add_argument("--seed", type=non_negative_int, default=0, help="the demonstration's seed")
     args = parser.parse_args(argv)

@@ -9,9 +9,10 @@ keyframes in the dense record, re-renders every ``obs_every``-th state and every
 with cameras, and writes ``<out>/<task>/episodes/seed_<seed>.{h5,json}`` (format: sam2act_ms.data.episode_file),
 plus ``seed_<seed>.mcap`` with ``--mcap``. ``<out>/<task>/summary.json`` sums up the requested seed range.
 
-Seeds: training demos use seeds from ``TRAIN_SEED_START`` (0), test/evaluation episodes seeds from
-``TEST_SEED_START`` (1_000_000); a range may not straddle the boundary, so the two never share a seed.
-Use a separate ``--out`` for test demos (summary.json describes the last run's range).
+Seeds (``sam2act_ms.data.seeds``): training demos use seeds from ``TRAIN_SEED_START`` (0), the validation demos a
+training run scores itself on (``data.eval_demos``) seeds from ``VALIDATION_SEED_START`` (900,000), test/evaluation
+episodes seeds from ``TEST_SEED_START`` (1,000,000); a range may not straddle the test boundary, so no test seed is
+trained on. Use a separate ``--out`` for each range (summary.json describes the last run's range).
 
 Re-running is safe: committed episodes are kept, failed seeds are kept as failed (``--retry-failed``
 runs them again), and partial or altered episodes (no commit record, size/hash mismatch) are deleted and
@@ -50,9 +51,9 @@ from sam2act_ms.utils.io import write_json_atomic
 from tasks.recording.recorder import DemoRecorder
 from tasks.solvers.registry import check_task, get_demonstrator
 from tasks.recording.render import ObservationRenderer
-from tasks.memorybench.base import balanced_variation
+from tasks.base import balanced_variation
 
-from sam2act_ms.data.seeds import TEST_SEED_START, TRAIN_SEED_START  # also importable from here
+from sam2act_ms.data.seeds import TEST_SEED_START, TRAIN_SEED_START, VALIDATION_SEED_START  # also importable here
 
 DEFAULT_OBS_EVERY = 10
 _REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -354,7 +355,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--episodes", type=int, default=100, help="seeds to run, from --seed-start")
     parser.add_argument("--out", default="data/demos", help="demos root: episodes go to <out>/<task>/episodes/")
     parser.add_argument("--seed-start", type=int, default=TRAIN_SEED_START,
-                        help=f"first seed (train: {TRAIN_SEED_START}, test: {TEST_SEED_START})")
+                        help=f"first seed (train: {TRAIN_SEED_START}, validation: {VALIDATION_SEED_START}, "
+                             f"test: {TEST_SEED_START})")
     parser.add_argument("--workers", type=int, default=1, help="processes generating seeds in parallel")
     parser.add_argument("--mcap", action="store_true", help="also write one Foxglove MCAP per episode")
     parser.add_argument("--obs-every", type=int, default=DEFAULT_OBS_EVERY,

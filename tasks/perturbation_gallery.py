@@ -61,7 +61,7 @@ def contact_sheet(images: dict[str, list[np.ndarray] | None], size: int, num_see
 
 def main(argv: list[str] | None = None) -> int:
     parser = make_parser("tasks.perturbation_gallery", __doc__)
-    parser.add_argument("--task", required=True, choices=list(tasks.TASKS), help="the task to show")
+    parser.add_argument("--task", required=True, choices=list(tasks.MEMORYBENCH_TASKS), help="the task to show")
     parser.add_argument("--out", type=Path, required=True, help="the PNG to write")
     parser.add_argument("--seeds", type=non_negative_int, nargs="+", default=[0, 1], help="one column per seed")
     parser.add_argument("--size", type=positive_int, default=192, help="pixels per front-camera image")

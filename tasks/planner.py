@@ -32,7 +32,7 @@ import torch
 
 from mani_skill.examples.motionplanning.panda.motionplanner import PandaArmMotionPlanningSolver
 
-from sam2act_ms.models.rotation import quaternion_to_matrix
+from sam2act_ms.geometry.rotation import quaternion_to_matrix
 
 TOP_DOWN = np.array([0.0, 0.0, -1.0])
 # The Panda's rest arm configuration in TableSceneBuilder (the "home" pose of every episode).

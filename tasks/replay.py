@@ -35,7 +35,7 @@ def check_trajectory(traj_path: str) -> None:
         raise InputError(f"{record} is not a ManiSkill trajectory record ({type(e).__name__}: {e})") from e
     if env_id not in REGISTERED_ENVS:
         raise InputError(f"{record} names env {env_id!r}, which is not registered; known envs include "
-                         f"{sorted(tasks.TASKS)}")
+                         f"{sorted(tasks.MEMORYBENCH_TASKS + tasks.COLOSSEUM_TASKS)}")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -11,7 +11,7 @@ import torch
 
 import tasks
 from mani_skill.utils.structs.pose import Pose
-from tasks.colosseum import TASKS
+from tasks import COLOSSEUM_TASKS
 from tasks.perturbations import FACTORS, FactorNotApplicable, applicable_factors
 from tasks.perturbations.scene import dynamic_bodies, scene_object
 from tasks.perturbations.config import load_task_config
@@ -63,7 +63,7 @@ def hold_still(env, steps: int) -> None:
         env.step(np.r_[REST_QPOS, 1.0])
 
 
-@pytest.fixture(scope="module", params=TASKS)
+@pytest.fixture(scope="module", params=COLOSSEUM_TASKS)
 def task_env(request):
     env = make_state_env(request.param)
     yield request.param, env
@@ -76,12 +76,11 @@ def rlbench_name(env_id: str) -> str:
 
 
 def test_suite_is_in_the_papers_order_and_registered_with_demonstrators():
-    names = [rlbench_name(t) for t in TASKS]
-    assert len(TASKS) >= 9 and len(set(TASKS)) == len(TASKS)
+    names = [rlbench_name(t) for t in COLOSSEUM_TASKS]
+    assert len(COLOSSEUM_TASKS) >= 9 and len(set(COLOSSEUM_TASKS)) == len(COLOSSEUM_TASKS)
     assert all(n in PAPER_ORDER for n in names), names
     assert [PAPER_ORDER.index(n) for n in names] == sorted(PAPER_ORDER.index(n) for n in names)
-    assert set(TASKS) == set(tasks.COLOSSEUM_TASKS)
-    for env_id in TASKS:
+    for env_id in COLOSSEUM_TASKS:
         assert callable(get_demonstrator(env_id))
 
 
@@ -169,7 +168,7 @@ def test_meat_on_grill_wants_the_named_meat_and_drawer_the_named_drawer():
 
 
 # ---------------------------------------------------------------------- Colosseum factors
-@pytest.mark.parametrize("env_id", TASKS)
+@pytest.mark.parametrize("env_id", COLOSSEUM_TASKS)
 def test_factors_follow_the_papers_table_and_the_rest_raise(env_id):
     applicable = set(applicable_factors(env_id))
     assert applicable and applicable <= set(FACTORS)
@@ -182,7 +181,7 @@ def test_factors_follow_the_papers_table_and_the_rest_raise(env_id):
     assert ({"object_mass", "object_friction"} <= applicable) == bool(rigid)
 
 
-@pytest.mark.parametrize("env_id", TASKS)
+@pytest.mark.parametrize("env_id", COLOSSEUM_TASKS)
 def test_none_is_bit_identical_and_a_seed_brings_back_the_perturbed_scene(env_id):
     plain, none = make_state_env(env_id), make_state_env(env_id, perturbation="none")
     for env in (plain, none):

@@ -1,43 +1,14 @@
-"""SAM2Act building blocks: rotation bins, SAM2 encoder + LoRA, checkpoint loading, upsamplers, config, language."""
+"""SAM2Act building blocks: SAM2 encoder + LoRA, checkpoint loading, upsamplers, config, language (the rotation bins:
+test_rotation.py)."""
 from __future__ import annotations
-
-import math
 
 import pytest
 import torch
-from scipy.spatial.transform import Rotation
 
 from model_batches import cpu_config
-from sam2act_ms.models import (HIERA_PRESETS, LoRAQKV, SAM2Encoder, bins_to_quaternion, build_encoder,
-                               load_sam2_checkpoint, quaternion_to_bins)
+from sam2act_ms.models import HIERA_PRESETS, LoRAQKV, SAM2Encoder, build_encoder, load_sam2_checkpoint
 from sam2act_ms.models.config import EncoderConfig, LanguageConfig
-from sam2act_ms.models.rotation import euler_xyz_to_quaternion, quaternion_to_euler_xyz
 from sam2act_ms.models.upsampler import ConvexUpsample, MultiResUpsampler, SingleConvexUpsampler
-
-
-# ------------------------------------------------------------------------------------------------ rotation
-def test_euler_matches_scipy_extrinsic_xyz():
-    rot = Rotation.random(200, random_state=0)
-    xyzw = torch.tensor(rot.as_quat(), dtype=torch.float64)
-    wxyz = xyzw[:, [3, 0, 1, 2]]
-    ours = quaternion_to_euler_xyz(wxyz)
-    expected = torch.tensor(rot.as_euler("xyz"), dtype=torch.float64)
-    assert torch.allclose(ours, expected, atol=1e-9)
-    back = euler_xyz_to_quaternion(ours)
-    # same rotation: q or -q
-    assert torch.allclose((back * wxyz).sum(-1).abs(), torch.ones(200, dtype=torch.float64), atol=1e-9)
-
-
-def test_rotation_bins_round_trip_within_half_a_bin():
-    rot = Rotation.random(300, random_state=1)
-    wxyz = torch.tensor(rot.as_quat(), dtype=torch.float32)[:, [3, 0, 1, 2]]
-    bins = quaternion_to_bins(wxyz, 72)
-    assert bins.dtype == torch.long and bins.min() >= 0 and bins.max() < 72
-    decoded = bins_to_quaternion(bins, 72)
-    angle = 2 * torch.acos((decoded * wxyz).sum(-1).abs().clamp(max=1.0))
-    # each Euler angle is off by at most half a bin (2.5 degrees); rotation angles obey the triangle inequality
-    assert angle.max() <= math.radians(3 * 2.5) + 1e-4
-    assert torch.equal(quaternion_to_bins(decoded, 72), bins)
 
 
 # ------------------------------------------------------------------------------------------------ encoder

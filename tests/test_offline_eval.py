@@ -16,34 +16,12 @@ import eval.offline as offline
 import trainer.batch
 import trainer.stage1 as stage1
 from eval.open_loop import NO_DECISION, load_eval_episodes, offline_metrics, scalar_metrics
-from sam2act_ms.data.episode_file import iter_episodes
 from sam2act_ms.models.policy import KeyframePrediction
 from sam2act_ms.models.checkpoint import load_checkpoint
 from trainer.config import DataConfig, OptimConfig, RunConfig
 
 REPO = Path(__file__).resolve().parents[1]
 TASKS = ["ReopenDrawer-v1", "PutBlockBack-v1"]
-VARIATIONS = {"ReopenDrawer-v1": 3, "PutBlockBack-v1": 4}
-
-
-def has_memory_fields(episode) -> bool:
-    return (getattr(episode.keyframes, "memory_decision", None) is not None
-            and episode.meta.get("variation_anchors") is not None)
-
-
-def with_memory_fields(episode):
-    """The episode with its recorded memory_decision / variation_anchors, or (demos made before these fields
-    existed) synthetic ones: the second half of the keyframes marked, anchors 10 cm apart along y."""
-    if has_memory_fields(episode) and np.asarray(episode.keyframes.memory_decision).any():
-        return episode
-    episode = copy.copy(episode)
-    episode.keyframes = copy.copy(episode.keyframes)
-    k = len(episode.keyframes)
-    episode.keyframes.memory_decision = np.arange(k) >= k // 2
-    v = VARIATIONS[episode.trajectory.env_id]
-    episode.meta = {**episode.meta, "variation_anchors": [[0.1, -0.15 + 0.1 * j, 0.05] for j in range(v)],
-                    "variation": int(episode.meta.get("variation") or 0) % v}
-    return episode
 
 
 def as_variation(episode, j: int):
@@ -137,7 +115,7 @@ def episodes(memorybench_demos):
 
 
 def test_exact_predictions_score_perfectly(episodes):
-    marked = [with_memory_fields(e) for e in episodes]
+    marked = list(episodes)  # MemoryBench demos record their memory_decision keyframes and variation_anchors
     oracle = Oracle(marked)
     result = offline_metrics(oracle, marked)
     assert oracle.resets == len(marked) + 1  # one per episode, and left reset
@@ -164,7 +142,7 @@ def test_exact_predictions_score_perfectly(episodes):
 
 def test_a_constant_prediction_decides_at_chance_over_balanced_variations(episodes):
     balanced = []
-    for episode in map(with_memory_fields, episodes):
+    for episode in episodes:
         v = len(episode.meta["variation_anchors"])
         balanced += [as_variation(episode, j) for j in range(v)]
     result = offline_metrics(Constant([0.031, -0.047, 0.213]), balanced)
@@ -177,21 +155,15 @@ def test_a_constant_prediction_decides_at_chance_over_balanced_variations(episod
         assert r["overall"]["fine_cm"]["median"] > 1.0
 
 
-def test_episodes_without_memory_fields_are_skipped_with_the_reason(episodes):
-    old = copy.copy(episodes[0])
-    old.keyframes = copy.copy(old.keyframes)
-    old.keyframes.memory_decision = None  # demos written before the field existed
-    old.meta = {k: v for k, v in old.meta.items() if k != "variation_anchors"}
-    m = offline_metrics(Oracle([old]), [old])["tasks"][old.trajectory.env_id]["memory_decision"]
-    assert m["accuracy"] is None and m["count"] == 0 and m["skipped_episodes"] == 1
-    assert "memory_decision is missing" in m["reason"]
-    assert "memory_decision" not in scalar_metrics({"tasks": {"t": {"overall": {
-        "gripper_acc": 1.0, "collision_acc": 1.0, "fine_cm": None, "coarse_cm": None, "rotation_deg": None},
-        "memory_decision": m}}})
+def test_an_episode_marking_a_decision_without_its_anchors_is_refused(episodes):
+    broken = copy.copy(episodes[0])
+    broken.meta = {k: v for k, v in broken.meta.items() if k != "variation_anchors"}
+    with pytest.raises(ValueError, match="records no meta variation_anchors; regenerate the demos"):
+        offline_metrics(Oracle([broken]), [broken])
 
 
 def test_clearing_the_memory_at_the_decision_tells_memory_from_scene(episodes):
-    marked = [with_memory_fields(e) for e in episodes]
+    marked = list(episodes)
     kept = offline_metrics(RememberingOracle(marked), marked)["tasks"]
     cleared = offline_metrics(RememberingOracle(marked), marked, clear_memory_at_decision=True)["tasks"]
     for task in TASKS:
@@ -202,16 +174,18 @@ def test_clearing_the_memory_at_the_decision_tells_memory_from_scene(episodes):
         offline_metrics(Oracle(marked), marked, clear_memory_at_decision=True)
 
 
-def test_a_task_without_memory_decisions_is_not_reported_as_old_demos(episodes):
-    """A task with no memory decision (The Colosseum's) records all-False flags and no anchors: nothing to
-    regenerate, and no episode counted as skipped."""
+def test_a_task_without_memory_decisions_reports_none(episodes):
+    """A task with no memory decision (The Colosseum's) records all-False flags and no anchors: no accuracy, the
+    reason said, and no memory_decision scalar."""
     plain = copy.copy(episodes[0])
     plain.keyframes = copy.copy(plain.keyframes)
     plain.keyframes.memory_decision = np.zeros(len(plain.keyframes), bool)
     plain.meta = {k: v for k, v in plain.meta.items() if k != "variation_anchors"}
     m = offline_metrics(Oracle([plain]), [plain])["tasks"][plain.trajectory.env_id]["memory_decision"]
-    assert m["accuracy"] is None and m["count"] == 0 and m["skipped_episodes"] == 0
-    assert m["reason"] == NO_DECISION and "regenerate" not in m["reason"]
+    assert m["accuracy"] is None and m["count"] == 0 and m["episodes"] == 0 and m["reason"] == NO_DECISION
+    assert "memory_decision" not in scalar_metrics({"tasks": {"t": {"overall": {
+        "gripper_acc": 1.0, "collision_acc": 1.0, "fine_cm": None, "coarse_cm": None, "rotation_deg": None},
+        "memory_decision": m}}})
 
 
 # --------------------------------------------------------------------------------------------------- trainer
@@ -242,8 +216,7 @@ def test_training_logs_eval_scalars_and_trains_as_without_them(eval_run, memoryb
     evals = lines(eval_run, "eval/")
     assert [r["step"] for r in evals] == [1, 2]
     keys = {"fine_cm_median", "within_2cm", "gripper_acc", "coarse_cm_median", "rotation_deg_median"}
-    if has_memory_fields(next(iter_episodes(memorybench_demos / TASKS[0], load_observations=False))):
-        keys.add("memory_decision")
+    keys.add("memory_decision")
     for task in TASKS:
         assert {f"eval/{task}/{k}" for k in keys} <= set(evals[0])
     assert 0.0 <= evals[-1]["eval/ReopenDrawer-v1/within_2cm"] <= 1.0

@@ -35,7 +35,7 @@ def test_unknown_or_mixed_names_raise_and_list_the_valid_factors(bad):
 
 
 def test_every_factor_applies_to_every_memorybench_task():
-    for env_id in tasks.TASKS:
+    for env_id in tasks.MEMORYBENCH_TASKS:
         assert applicable_factors(env_id) == FACTORS
         assert (CONFIG_DIR / f"{config_name(env_id)}.yaml").is_file()
 
@@ -72,7 +72,7 @@ def test_config_errors_name_the_problem(tmp_path, changes, match):
 
 
 # ---------------------------------------------------------------------- per-episode draws
-@pytest.fixture(scope="module", params=tasks.TASKS)
+@pytest.fixture(scope="module", params=tasks.MEMORYBENCH_TASKS)
 def config(request):
     return load_task_config(request.param)
 

@@ -21,7 +21,7 @@ def make_state_env(env_id: str, **kwargs):
     return gym.make(env_id, obs_mode="none", render_backend="none", control_mode="pd_joint_pos", **kwargs)
 
 
-@pytest.fixture(scope="module", params=tasks.TASKS)
+@pytest.fixture(scope="module", params=tasks.MEMORYBENCH_TASKS)
 def task_env(request):
     env = make_state_env(request.param)
     yield request.param, env, load_task_config(request.param)

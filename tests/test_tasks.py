@@ -12,7 +12,8 @@ from sam2act_ms.data.episode import Keyframes, map_nested
 from tasks.recording.recorder import DemoRecorder
 from tasks.planner import REST_QPOS
 from tasks.solvers.registry import get_demonstrator
-from tasks.memorybench import CAMERA_NAMES, MEMORYBENCH_TASKS, balanced_variation
+from tasks.base import balanced_variation
+from tasks.memorybench import CAMERA_NAMES, MEMORYBENCH_TASKS
 
 NUM_VARIATIONS = {"ReopenDrawer-v1": 3, "PutBlockBack-v1": 4, "RearrangeBlock-v1": 2}
 ANSWER_WORDS = ("bottom", "middle", "top", "red", "green", "blue", "yellow", "left", "right", "first", "second")
@@ -30,7 +31,7 @@ def state_env(request):
 
 
 def test_registry_lists_the_three_tasks():
-    assert set(tasks.TASKS) == set(NUM_VARIATIONS)
+    assert set(tasks.MEMORYBENCH_TASKS) == set(NUM_VARIATIONS)
     for env_id in NUM_VARIATIONS:
         assert env_id in gym.registry
 

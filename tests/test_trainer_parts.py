@@ -33,8 +33,9 @@ def test_schedule_is_linear_warmup_then_cosine_to_the_floor(warmup, total):
     assert seen[-1] > lr * 0.01 and max(seen) == pytest.approx(lr)
 
 
-def test_schedule_resumes_exactly_from_its_state():
-    cfg = OptimConfig(name="adamw", lr_per_sample=1e-3, warmup_steps=3)
+@pytest.mark.parametrize("warmup", [3, 0])  # a SequentialLR, a plain CosineAnnealingLR
+def test_schedule_resumes_exactly_from_its_state(warmup):
+    cfg = OptimConfig(name="adamw", lr_per_sample=1e-3, warmup_steps=warmup)
     param = torch.nn.Parameter(torch.zeros(2))
     optimizer, scheduler = build_optimizer([param], cfg, 1, 12)
     for _ in range(5):
@@ -47,41 +48,13 @@ def test_schedule_resumes_exactly_from_its_state():
         scheduler.step()
         straight.append(optimizer.param_groups[0]["lr"])
     optimizer2, scheduler2 = build_optimizer([torch.nn.Parameter(torch.zeros(2))], cfg, 1, 12)
-    restore_optimizer(optimizer2, scheduler2, saved[1], saved[0], step=5)
+    restore_optimizer(optimizer2, scheduler2, saved[1], saved[0])
     resumed = []
     for _ in range(7):
         optimizer2.step()
         scheduler2.step()
         resumed.append(optimizer2.param_groups[0]["lr"])
     assert resumed == straight
-
-
-def test_a_checkpoint_with_the_old_lambda_schedule_resumes_on_the_same_lr_values():
-    """Checkpoints written before the schedule was a SequentialLR hold a LambdaLR state (the same warm-up + cosine,
-    as a formula): resuming replays the schedule to the checkpoint's step and continues as an uninterrupted run."""
-    cfg = OptimConfig(name="adamw", lr_per_sample=1e-3, warmup_steps=3, min_lr_ratio=0.01)
-    total, w = 12, 3
-
-    def factor(s: int) -> float:
-        return (s + 1) / w if s < w else 0.01 + 0.99 * 0.5 * (1 + math.cos(math.pi * (s - w) / max(1, total - w)))
-
-    old_optimizer = torch.optim.AdamW([torch.nn.Parameter(torch.zeros(2))], lr=1e-3)
-    old_scheduler = torch.optim.lr_scheduler.LambdaLR(old_optimizer, factor)
-    for _ in range(5):
-        old_optimizer.step()
-        old_scheduler.step()
-    optimizer, scheduler = build_optimizer([torch.nn.Parameter(torch.zeros(2))], cfg, 1, total)
-    restore_optimizer(optimizer, scheduler, old_optimizer.state_dict(), old_scheduler.state_dict(), step=5)
-    assert optimizer.param_groups[0]["lr"] == pytest.approx(old_optimizer.param_groups[0]["lr"], rel=1e-12)
-    resumed, straight = [], []
-    for _ in range(7):
-        optimizer.step()
-        scheduler.step()
-        old_optimizer.step()
-        old_scheduler.step()
-        resumed.append(optimizer.param_groups[0]["lr"])
-        straight.append(old_optimizer.param_groups[0]["lr"])
-    assert resumed == pytest.approx(straight, rel=1e-12)
 
 
 def test_tile_lays_frames_out_row_major_and_fills_the_last_row():

@@ -107,7 +107,7 @@ def resume(stage: str, config: Any, model: nn.Module, optimizer: torch.optim.Opt
         raise InputError(f"{path} was trained on other demos than {replay.path} now holds (replay digest "
                          f"{saved_digest} -> {replay.record['digest']}); use a new run.dir")
     model.load_state_dict(state["model"])
-    restore_optimizer(optimizer, scheduler, state["optimizer"], state["scheduler"], state["step"])
+    restore_optimizer(optimizer, scheduler, state["optimizer"], state["scheduler"])
     if len(state["rng"]) == ctx.world_size:
         restore_rng(state["rng"][ctx.rank], generators)
     else:

@@ -7,22 +7,23 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterator
 
+from sam2act_ms.data.seeds import VALIDATION_SEED_START
+from sam2act_ms.data.task_ids import DEMONSTRATOR_TASKS, MEMORYBENCH_TASKS
 from sam2act_ms.utils.cli import InputError, MissingInputError, check_output_dir
 from sam2act_ms.utils.config import apply_overrides, from_dict, load_yaml, to_dict
-
-MEMORYBENCH = ["ReopenDrawer-v1", "PutBlockBack-v1", "RearrangeBlock-v1"]
+from sam2act_ms.utils.device import DEVICES
 
 
 @dataclass
 class DataConfig:
     demos: str = "data/demos"  # tasks.generate's --out: <demos>/<task>/episodes
-    tasks: list[str] = field(default_factory=lambda: list(MEMORYBENCH))
+    tasks: list[str] = field(default_factory=lambda: list(MEMORYBENCH_TASKS))
     replay: str = "data/replay"  # where the memory-mapped keyframe replay is built (once, by rank 0)
     episodes_per_task: int | None = None  # the first N successful episodes per task, by seed; None: all
     starts_every: int = 10  # dense start frames (a multiple of the demos' --obs-every)
     chain_fraction: float | None = 0.75  # stage 1: share of keyframe-chain states per task; None: as stored
     task_uniform: bool = True  # stage 1: every task drawn equally often
-    eval_demos: str | None = None  # held-out demos root (<root>/<task>/episodes) for run.eval_every's metrics
+    eval_demos: str | None = None  # validation demos root (<root>/<task>/episodes) for run.eval_every's metrics
     eval_episodes: int | None = None  # the first N of them per task; None: all
 
 
@@ -63,8 +64,7 @@ class RunConfig:
 
 
 EVAL_KEYS = ("run.eval_every", "data.eval_demos", "data.eval_episodes")
-"""Settings of the open-loop metrics: they never change training, so a run resumes with other values (or with a
-checkpoint written before they existed)."""
+"""Settings of the open-loop metrics: they never change training, so a run resumes with other values."""
 
 
 def check_positive(**values: int) -> None:
@@ -141,18 +141,15 @@ def check_train_config(config: Any) -> None:
         check_positive(**{"data.episodes_per_task": data.episodes_per_task})
     if not data.tasks:
         raise InputError("data.tasks is empty; name at least one task, e.g. ReopenDrawer-v1")
-    if run.device not in ("auto", "cpu", "cuda"):
+    if run.device not in DEVICES:
         raise InputError(f"run.device must be auto, cpu or cuda, got {run.device!r}")
     for task in data.tasks:
         episodes = Path(data.demos) / task / "episodes"
         if episodes.is_dir() and any(p.suffixes == [".json"] for p in episodes.glob("seed_*.json")):
             continue
-        import tasks  # noqa: F401  (registers the tasks and their demonstrators; only on this error path)
-        from tasks.solvers.registry import registered_demonstrators
-
-        known = registered_demonstrators()
-        if task not in known:
-            raise InputError(f"data.tasks: unknown task {task!r}; known tasks (those with a demonstrator): {known}")
+        if task not in DEMONSTRATOR_TASKS:  # the ids alone: training on existing demos needs no ManiSkill
+            raise InputError(f"data.tasks: unknown task {task!r}; known tasks (those with a demonstrator): "
+                             f"{list(DEMONSTRATOR_TASKS)}")
         raise MissingInputError(f"data.demos={data.demos!r} holds no episodes of {task} (no {episodes}/seed_*.json); "
                                 f"generate them with `python -m tasks.generate --task {task} --out {data.demos}`")
 
@@ -166,8 +163,9 @@ def check_eval_config(config: Any) -> None:
     if not run.eval_every:
         return
     if not data.eval_demos:
-        raise InputError(f"run.eval_every={run.eval_every} needs data.eval_demos, a demos root of held-out episodes "
-                         "of the same tasks (python -m tasks.generate --seed-start 1000000 --out data/demos_test)")
+        raise InputError(f"run.eval_every={run.eval_every} needs data.eval_demos, a demos root of validation episodes "
+                         f"of the same tasks (python -m tasks.generate --seed-start {VALIDATION_SEED_START} "
+                         "--out data/demos_val)")
     if data.eval_episodes is not None:
         check_positive(**{"data.eval_episodes": data.eval_episodes})
     for task in data.tasks:
@@ -175,4 +173,4 @@ def check_eval_config(config: Any) -> None:
         if not (episodes.is_dir() and any(episodes.glob("seed_*.json"))):
             raise MissingInputError(f"data.eval_demos={data.eval_demos!r} holds no episodes of {task} (no {episodes}/"
                                     f"seed_*.json); generate them with `python -m tasks.generate --task {task} "
-                                    f"--seed-start 1000000 --out {data.eval_demos}`")
+                                    f"--seed-start {VALIDATION_SEED_START} --out {data.eval_demos}`")

@@ -17,6 +17,7 @@ import torch.distributed as dist
 from torch import nn
 
 from sam2act_ms.utils.cli import InputError
+from sam2act_ms.utils.device import resolve_device
 
 log = logging.getLogger(__name__)
 
@@ -41,12 +42,8 @@ def init_distributed(device: str) -> Dist:
     world_size = int(os.environ.get("WORLD_SIZE", "1"))
     rank = int(os.environ.get("RANK", "0"))
     local_rank = int(os.environ.get("LOCAL_RANK", "0"))
-    if device not in ("auto", "cpu", "cuda"):
-        raise InputError(f"run.device must be auto, cpu or cuda, got {device!r}")
-    use_cuda = device == "cuda" or (device == "auto" and torch.cuda.is_available())
-    if use_cuda and not torch.cuda.is_available():
-        raise InputError("run.device=cuda but no CUDA device is available; use run.device=auto or cpu")
-    torch_device = torch.device(f"cuda:{local_rank}") if use_cuda else torch.device("cpu")
+    torch_device = resolve_device(device, "run.device", index=local_rank)
+    use_cuda = torch_device.type == "cuda"
     if use_cuda:
         torch.cuda.set_device(torch_device)
     if world_size > 1 and not dist.is_initialized():

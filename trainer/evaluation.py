@@ -7,6 +7,7 @@ from typing import Any, Callable
 import torch
 from torch import nn
 
+from sam2act_ms.models.policy import eval_mode
 from trainer.config import check_eval_config
 from trainer.distributed import Dist
 
@@ -19,9 +20,9 @@ def offline_evaluator(policy: nn.Module, cameras: list[str], config: Any, ctx: D
     held-out episodes of ``data.eval_demos`` for ``data.tasks``, as ``<task>/<metric>`` scalars; None when
     ``run.eval_every`` is 0 (and on the other ranks).
 
-    The episodes are loaded once, here. Each evaluation runs in eval mode under ``torch.no_grad()`` and puts back the
-    global RNG (CPU and CUDA), every submodule's train/eval mode and the policy's episode state (``reset()``), so a
-    run trains the same with or without it, and resumes bit-identically."""
+    The episodes are loaded once, here. Each evaluation runs in ``eval_mode`` under ``torch.no_grad()`` and
+    ``torch.random.fork_rng`` (the global CPU RNG and every CUDA device's are put back after), then resets the
+    policy's episode state, so a run trains the same with or without it, and resumes bit-identically."""
     check_eval_config(config)
     run, data = config.run, config.data
     if not run.eval_every or not ctx.is_main:
@@ -33,20 +34,12 @@ def offline_evaluator(policy: nn.Module, cameras: list[str], config: Any, ctx: D
              data.eval_demos)
 
     def evaluate(step: int) -> dict[str, float]:
-        cpu_rng = torch.get_rng_state()
-        cuda_rng = torch.cuda.get_rng_state_all() if torch.cuda.is_available() else None
-        modes = [(m, m.training) for m in policy.modules()]
-        try:
-            policy.eval()
-            with torch.no_grad():
-                result = offline_metrics(policy, episodes)
-        finally:
-            for module, training in modes:
-                module.training = training
-            policy.reset()
-            torch.set_rng_state(cpu_rng)
-            if cuda_rng is not None:
-                torch.cuda.set_rng_state_all(cuda_rng)
+        with torch.random.fork_rng(devices=range(torch.cuda.device_count())):
+            try:
+                with eval_mode(policy), torch.no_grad():
+                    result = offline_metrics(policy, episodes)
+            finally:
+                policy.reset()
         scalars = scalar_metrics(result)
         log.info("step %d open-loop: %s", step, ", ".join(f"{k} {v:.3g}" for k, v in scalars.items()
                                                            if k.endswith(("fine_cm_median", "memory_decision"))))

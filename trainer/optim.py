@@ -1,7 +1,6 @@
 """Optimizer and learning-rate schedule (RVT-2's linear warm-up + cosine), and one optimization step."""
 from __future__ import annotations
 
-import warnings
 from typing import Iterable
 
 import torch
@@ -37,19 +36,10 @@ def build_optimizer(params: Iterable[nn.Parameter], cfg: OptimConfig, global_bat
 
 
 def restore_optimizer(optimizer: torch.optim.Optimizer, scheduler: LRScheduler, optimizer_state: dict,
-                      scheduler_state: dict, step: int) -> None:
-    """Load a checkpoint's optimizer and schedule state (saved after ``step`` steps). A checkpoint from before the
-    schedule was a ``SequentialLR`` holds the state of a ``LambdaLR`` with the same lr values: the schedule is
-    replayed ``step`` times instead, before the optimizer state (which holds the lr of that step) is loaded."""
-    if "_schedulers" in scheduler_state:
-        optimizer.load_state_dict(optimizer_state)
-        scheduler.load_state_dict(scheduler_state)
-        return
-    with warnings.catch_warnings():  # "scheduler.step() before optimizer.step()": nothing is trained here
-        warnings.simplefilter("ignore", UserWarning)
-        for _ in range(step):
-            scheduler.step()
+                      scheduler_state: dict) -> None:
+    """Load a checkpoint's optimizer and schedule state."""
     optimizer.load_state_dict(optimizer_state)
+    scheduler.load_state_dict(scheduler_state)
 
 
 def clip_and_step(loss: torch.Tensor, optimizer: torch.optim.Optimizer, scheduler: LRScheduler,

@@ -19,7 +19,7 @@ from torch import nn
 from sam2act_ms.data.replay import demonstrator_versions
 from sam2act_ms.geometry import project_to_views
 from sam2act_ms.models.config import load_model_config
-from sam2act_ms.models.policy import SAM2ActPolicy, build_policy
+from sam2act_ms.models.policy import SAM2ActPolicy, build_policy, eval_mode
 from trainer.batch import model_batch, open_replay
 from trainer.checkpoint import resume, save_checkpoint
 from trainer.cli import cli
@@ -58,13 +58,10 @@ class PolicyLoss(nn.Module):
 def heatmap_image(policy: SAM2ActPolicy, batch: TensorDict) -> torch.Tensor:
     """The first sample's coarse views with the predicted heatmap (red) and the target pixel (green)."""
     one = batch[:1]
-    was_training = policy.training
-    policy.eval()
-    with torch.no_grad():
+    with eval_mode(policy), torch.no_grad():
         images, _ = policy.render_coarse(one)
         logits = policy(one, use_targets=True)["coarse_logits"]
         uv = project_to_views(policy.target_cube(one)[:, None], policy.cfg.render.img_size)[0, 0]
-    policy.train(was_training)
     return heatmap_picture(images[0], logits[0], uv)
 
 

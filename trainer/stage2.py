@@ -19,6 +19,7 @@ from tensordict import TensorDict
 
 from sam2act_ms.data.replay import demonstrator_versions
 from sam2act_ms.geometry import project_to_views
+from sam2act_ms.models.policy import eval_mode
 from sam2act_ms.models.sam2act_plus import SAM2ActPlus, build_sam2act_plus, load_plus_config
 from sam2act_ms.utils.cli import InputError
 from sam2act_ms.utils.config import to_dict
@@ -85,9 +86,7 @@ def window_length(cfg: Stage2Config, plus: SAM2ActPlus) -> int:
 def memory_heatmap_image(plus: SAM2ActPlus, batch: TensorDict) -> torch.Tensor:
     """The first window's last step: coarse views with the memory-conditioned heatmap and the target pixel."""
     one = batch[:1]
-    was_training = plus.training
-    plus.eval()
-    with torch.no_grad():
+    with eval_mode(plus), torch.no_grad():
         plus.bank.clear()
         for t in range(one.batch_size[1]):
             step = one[:, t]
@@ -95,7 +94,6 @@ def memory_heatmap_image(plus: SAM2ActPlus, batch: TensorDict) -> torch.Tensor:
         plus.bank.clear()
         images, _ = plus.policy.render_coarse(step)
         uv = project_to_views(plus.policy.target_cube(step)[:, None], plus.policy.cfg.render.img_size)[0, 0]
-    plus.train(was_training)
     return heatmap_picture(images[0], out.heatmap_logits[0], uv)
 
 

@@ -22,6 +22,7 @@ from typing import Any
 
 import cv2
 import numpy as np
+import torch
 from foxglove_schemas_protobuf.CameraCalibration_pb2 import CameraCalibration
 from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
@@ -34,7 +35,6 @@ from foxglove_schemas_protobuf.Quaternion_pb2 import Quaternion
 from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
 from google.protobuf.timestamp_pb2 import Timestamp
-from scipy.spatial.transform import Rotation
 from mcap.decoder import DecoderFactory as McapDecoderFactory
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
@@ -42,6 +42,7 @@ from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
 from mcap_protobuf.schema import register_schema
 
 from sam2act_ms.data.episode import Episode
+from sam2act_ms.geometry.rotation import matrix_to_quaternion
 from sam2act_ms.utils.io import atomic_path
 
 JPEG_QUALITY = 90
@@ -82,7 +83,7 @@ def _pose(pose_wxyz: np.ndarray) -> Pose:
 
 def _transform(time_ns: int, child: str, matrix: np.ndarray) -> FrameTransform:
     """world -> child from a 4x4 child-to-world matrix."""
-    qx, qy, qz, qw = Rotation.from_matrix(matrix[:3, :3]).as_quat()
+    qw, qx, qy, qz = matrix_to_quaternion(torch.as_tensor(np.asarray(matrix[:3, :3], dtype=np.float64))).tolist()
     t = matrix[:3, 3]
     return FrameTransform(
         timestamp=_stamp(time_ns), parent_frame_id="world", child_frame_id=child,

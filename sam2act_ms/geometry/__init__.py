@@ -11,11 +11,14 @@ Pipeline (world metres -> cube -> views -> heatmaps -> cube -> world)::
     target_world = cube.to_world(zoom_out(lift(fine_logits), coarse))             # (B, 3) metres
 
 Conventions (view axes, pixel centres, depth, background values) are in ``views`` and ``renderer``.
+Rotations (quaternions, matrices, Euler angles, yaw, RVT-2's bins) are in ``rotation``, the project's one rotation
+module (torch only: the task pack uses it too).
 """
-from .augment import quat_multiply, se3_augment
+from .augment import se3_augment
 from .heatmap import HeatmapTo3D, gaussian_heatmaps, grid_cell_centres, project_to_views
 from .pointcloud import DEFAULT_BOUNDS, CubeNormalizer, SceneBounds, crop_to_bounds, fuse_cameras, unproject_depth
 from .renderer import BACKGROUND_DEPTH, NUM_RENDER_CHANNELS, OrthoRenderer
+from .rotation import quat_multiply
 from .views import VIEWS, pixel_indices, unproject_from_views, view_depths
 from .zoom import DEFAULT_ZOOM, zoom_in, zoom_out
 

@@ -8,25 +8,7 @@ import torch
 from torch import Tensor
 
 from .pointcloud import DEFAULT_BOUNDS, SceneBounds
-
-
-def quat_multiply(q1: Tensor, q2: Tensor) -> Tensor:
-    """Hamilton product of wxyz quaternions (..., 4): the rotation ``q2`` followed by ``q1``."""
-    w1, x1, y1, z1 = q1.unbind(-1)
-    w2, x2, y2, z2 = q2.unbind(-1)
-    return torch.stack([
-        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-    ], dim=-1)
-
-
-def yaw_matrix(yaw: Tensor) -> Tensor:
-    """(B,) radians -> (B, 3, 3) rotation about the world z axis."""
-    cos, sin = yaw.cos(), yaw.sin()
-    zero, one = torch.zeros_like(yaw), torch.ones_like(yaw)
-    return torch.stack([cos, -sin, zero, sin, cos, zero, zero, zero, one], dim=-1).view(-1, 3, 3)
+from .rotation import quat_multiply, yaw_matrix, yaw_quaternion
 
 
 def se3_augment(points: Tensor, valid: Tensor, target_pos: Tensor, target_quat: Tensor,
@@ -81,8 +63,6 @@ def se3_augment(points: Tensor, valid: Tensor, target_pos: Tensor, target_quat: 
     cloud = points.view(groups, group_size * points.shape[1], 3)
     moved = (move(cloud) + shift).view_as(points)
     moved = torch.where(valid.unsqueeze(-1), moved, points)
-    half = yaw.repeat_interleave(group_size) / 2
-    yaw_quat = torch.stack([half.cos(), torch.zeros_like(half), torch.zeros_like(half), half.sin()], dim=-1)
-    new_quat = quat_multiply(yaw_quat, target_quat.to(points.dtype))
+    new_quat = quat_multiply(yaw_quaternion(yaw.repeat_interleave(group_size)), target_quat.to(points.dtype))
     new_quat = new_quat * torch.where(new_quat[:, :1] < 0, -1.0, 1.0)
     return moved, new_pos, new_quat

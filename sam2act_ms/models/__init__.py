@@ -8,7 +8,6 @@ from .mvt import BranchFeatures, MVTBranch
 from .inputs import augment_scene, gripper_open_from_fingers, make_proprio, model_inputs
 from .policy import (CoarseOutput, KeyframePrediction, SAM2ActPolicy, Scene, build_policy, heatmap_cross_entropy,
                      parameter_counts)
-from .rotation import bins_to_quaternion, quaternion_to_bins
 from .sam2_encoder import HIERA_PRESETS, LoRAQKV, SAM2Encoder, build_encoder, load_sam2_checkpoint
 
 __all__ = [
@@ -18,5 +17,5 @@ __all__ = [
     "ActionHeads", "ActionLogits", "heatmap_cross_entropy", "make_proprio", "gripper_open_from_fingers", "parameter_counts",
     "model_inputs", "augment_scene",
     "SAM2Encoder", "LoRAQKV", "HIERA_PRESETS", "build_encoder", "load_sam2_checkpoint",
-    "InstructionEmbeddings", "build_text_encoder", "quaternion_to_bins", "bins_to_quaternion",
+    "InstructionEmbeddings", "build_text_encoder",
 ]

@@ -34,6 +34,7 @@ from torch import Tensor
 
 from sam2act_ms.geometry import (CubeNormalizer, HeatmapTo3D, OrthoRenderer, SceneBounds, crop_to_bounds,
                                  gaussian_heatmaps, project_to_views, zoom_in, zoom_out)
+from sam2act_ms.geometry.rotation import bins_to_quaternion, quaternion_to_bins
 
 from sam2act_ms.utils.cli import InputError
 
@@ -42,7 +43,6 @@ from .config import SAM2ActConfig, model_config_from_dict
 from .inputs import model_inputs
 from .language import InstructionEmbeddings
 from .mvt import BranchFeatures, MVTBranch
-from .rotation import bins_to_quaternion, quaternion_to_bins
 from .sam2_encoder import SAM2Encoder, build_encoder
 
 log = logging.getLogger(__name__)

@@ -127,9 +127,6 @@ class SAM2Encoder(nn.Module):
                 raise RuntimeError("LoRA is already applied to this encoder")
             attn.qkv = LoRAQKV(attn.qkv, rank)
 
-    def lora_parameters(self) -> list[nn.Parameter]:
-        return [p for n, p in self.named_parameters() if ".lora_" in n]
-
 
 def load_sam2_checkpoint(encoder: SAM2Encoder, path: str | Path) -> None:
     """Load the ``image_encoder.*`` weights of an official SAM2 / SAM2.1 checkpoint (``{"model": state_dict}``).

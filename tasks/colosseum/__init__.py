@@ -1,8 +1,9 @@
 """The Colosseum (Pumacay et al., RSS 2024) task suite on ManiSkill3, registered with ManiSkill on import.
 
-``TASKS`` lists the suite's env ids in the order of the SAM2Act paper's table "Full Results of SAM2Act for
-Various Perturbations on The Colosseum".
+``COLOSSEUM_TASKS`` lists the suite's env ids in the order of the SAM2Act paper's table "Full Results of SAM2Act for
+Various Perturbations on The Colosseum" (defined in :mod:`sam2act_ms.data.task_ids`).
 """
+from sam2act_ms.data.task_ids import COLOSSEUM_TASKS
 from tasks.colosseum.base import ColosseumEnv
 from tasks.colosseum.basketball_in_hoop import BasketballInHoopEnv
 from tasks.colosseum.close_box import CloseBoxEnv
@@ -17,19 +18,4 @@ from tasks.colosseum.slide_block_to_color_target import SlideBlockToColorTargetE
 from tasks.colosseum.stack_cups import StackCupsEnv
 from tasks.colosseum.turn_oven_on import TurnOvenOnEnv
 
-TASKS: tuple[str, ...] = (
-    "BasketballInHoop-v1",
-    "CloseBox-v1",
-    "CloseLaptopLid-v1",
-    "Hockey-v1",
-    "MeatOnGrill-v1",
-    "OpenDrawer-v1",
-    "SlideBlockToColorTarget-v1",
-    "ReachAndDrag-v1",
-    "PlaceWineAtRackLocation-v1",
-    "InsertOntoSquarePeg-v1",
-    "StackCups-v1",
-    "TurnOvenOn-v1",
-)
-
-__all__ = ["TASKS", "BasketballInHoopEnv", "CloseBoxEnv", "CloseLaptopLidEnv", "ColosseumEnv", "HockeyEnv", "InsertOntoSquarePegEnv", "OpenDrawerEnv", "PlaceWineAtRackLocationEnv", "ReachAndDragEnv", "SlideBlockToColorTargetEnv", "StackCupsEnv", "TurnOvenOnEnv"]
+__all__ = ["COLOSSEUM_TASKS", "BasketballInHoopEnv", "CloseBoxEnv", "CloseLaptopLidEnv", "ColosseumEnv", "HockeyEnv", "InsertOntoSquarePegEnv", "OpenDrawerEnv", "PlaceWineAtRackLocationEnv", "ReachAndDragEnv", "SlideBlockToColorTargetEnv", "StackCupsEnv", "TurnOvenOnEnv"]

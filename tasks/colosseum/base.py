@@ -17,6 +17,7 @@ import torch
 from mani_skill.utils.structs.actor import Actor
 from mani_skill.utils.structs.pose import Pose
 
+from sam2act_ms.geometry.rotation import yaw_quaternion
 from tasks.base import TabletopTaskEnv
 
 # Named colours of The Colosseum's colour library (colosseum/variations/const.py) that RLBench's colour
@@ -82,14 +83,6 @@ def named_target_center(env: ColosseumEnv) -> torch.Tensor:
     return torch.stack([t.pose.p for t in env.targets], dim=1)[torch.arange(env.num_envs), env._variation]
 
 
-def yaw_quat(yaw: torch.Tensor) -> torch.Tensor:
-    """(B,) yaw angles about world z -> (B, 4) wxyz quaternions."""
-    q = torch.zeros(len(yaw), 4, device=yaw.device)
-    q[:, 0] = torch.cos(yaw / 2)
-    q[:, 3] = torch.sin(yaw / 2)
-    return q
-
-
 def rotate_z(xy: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
     """(B, 2) vectors rotated by (B,) yaw angles about z."""
     c, s = torch.cos(yaw), torch.sin(yaw)
@@ -98,10 +91,10 @@ def rotate_z(xy: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
 
 def place(obj, xyz: torch.Tensor, q: torch.Tensor | None = None) -> None:
     """Put an actor (at rest) or an articulation's root at (B, 3) ``xyz`` with (B, 4) wxyz orientation ``q``
-    (default upright, yaw 0; see :func:`yaw_quat`)."""
+    (default upright, yaw 0; see :func:`~sam2act_ms.geometry.rotation.yaw_quaternion`)."""
     b = xyz.shape[0]
     if q is None:
-        q = yaw_quat(torch.zeros(b, device=xyz.device))
+        q = yaw_quaternion(torch.zeros(b, device=xyz.device))
     pose = Pose.create_from_pq(xyz, q)
     if isinstance(obj, Actor):
         obj.set_pose(pose)

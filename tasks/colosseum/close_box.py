@@ -12,7 +12,8 @@ import torch
 
 from mani_skill.utils.registration import register_env
 
-from tasks.colosseum.base import ColosseumEnv, add_box, build_hinged, material, place, rotate_z, yaw_quat
+from sam2act_ms.geometry.rotation import yaw_quaternion
+from tasks.colosseum.base import ColosseumEnv, add_box, build_hinged, material, place, rotate_z
 
 DEPTH, WIDTH, HEIGHT, WALL = 0.16, 0.22, 0.09, 0.008
 
@@ -51,7 +52,7 @@ class CloseBoxEnv(ColosseumEnv):
         b = len(env_idx)
         xyz = torch.zeros(b, 3, device=self.device)
         xyz[:, 0], xyz[:, 1] = self.uniform(env_idx, *self.X_RANGE), self.uniform(env_idx, *self.Y_RANGE)
-        place(self.hinged, xyz, yaw_quat(self.uniform(env_idx, *self.YAW_RANGE)))
+        place(self.hinged, xyz, yaw_quaternion(self.uniform(env_idx, *self.YAW_RANGE)))
         self.hinged.set_qpos(torch.full((b, 1), self.OPEN_ANGLE, device=self.device))
 
     def lid_angle(self) -> torch.Tensor:

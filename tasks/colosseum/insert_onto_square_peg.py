@@ -15,8 +15,8 @@ import torch
 
 from mani_skill.utils.registration import register_env
 
-from tasks.colosseum.base import (COLORS, ColosseumEnv, add_box, build_dynamic, build_fixture, material, place,
-                                  yaw_quat)
+from sam2act_ms.geometry.rotation import yaw_quaternion
+from tasks.colosseum.base import COLORS, ColosseumEnv, add_box, build_dynamic, build_fixture, material, place
 
 PLATE_HALF = (0.05, 0.17, 0.01)
 SPOKE_HALF, SPOKE_HEIGHT, SPOKE_GAP = 0.016, 0.10, 0.11
@@ -74,7 +74,7 @@ class InsertOntoSquarePegEnv(ColosseumEnv):
         ring = torch.zeros(b, 3, device=self.device)
         ring[:, 0], ring[:, 1] = self.uniform(env_idx, *RING_X), self.uniform(env_idx, *RING_Y)
         ring[:, 2] = RING_HALF_HEIGHT * self.object_scale("ring")
-        place(self.ring, ring, yaw_quat(self.uniform(env_idx, *RING_YAW)))
+        place(self.ring, ring, yaw_quaternion(self.uniform(env_idx, *RING_YAW)))
 
     def spoke_top(self) -> torch.Tensor:
         """(num_envs, 3) world centre of the named spoke's top face."""

@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 import tasks
+from sam2act_ms.data.seeds import COLOSSEUM_CHECK_SEED_START
 from sam2act_ms.data.episode import Keyframes
 from sam2act_ms.utils.io import write_json_atomic
 from tasks.base import balanced_variation
@@ -62,7 +63,8 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--tasks", nargs="+", default=list(tasks.COLOSSEUM_TASKS), choices=list(tasks.COLOSSEUM_TASKS))
     parser.add_argument("--seeds", type=int, default=100)
-    parser.add_argument("--seed-start", type=int, default=600_000)
+    parser.add_argument("--seed-start", type=int, default=COLOSSEUM_CHECK_SEED_START,
+                        help="first seed (default: the Colosseum demonstrator checks' range)")
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)

@@ -15,8 +15,9 @@ import torch
 
 from mani_skill.utils.registration import register_env
 
+from sam2act_ms.geometry.rotation import yaw_quaternion
 from tasks.colosseum.base import (ColosseumEnv, add_box, add_cylinder, build_dynamic, build_fixture, in_box,
-                                  material, place, yaw_quat)
+                                  material, place)
 
 GRILL_HALF = (0.11, 0.15, 0.05)  # body half extents; the grate is the body's top face at z = 0.10
 GRILL_X, GRILL_Y, GRILL_YAW = (0.04, 0.12), (-0.24, -0.16), (-0.3, 0.3)
@@ -60,7 +61,7 @@ class MeatOnGrillEnv(ColosseumEnv):
         b = len(env_idx)
         grill = torch.zeros(b, 3, device=self.device)
         grill[:, 0], grill[:, 1] = self.uniform(env_idx, *GRILL_X), self.uniform(env_idx, *GRILL_Y)
-        place(self.grill, grill, yaw_quat(self.uniform(env_idx, *GRILL_YAW)))
+        place(self.grill, grill, yaw_quaternion(self.uniform(env_idx, *GRILL_YAW)))
         # Two spots side by side in y, MEAT_GAP to MEAT_GAP + 4 cm apart, in either order.
         y0 = self.uniform(env_idx, MEAT_Y[0], MEAT_Y[1] - MEAT_GAP - 0.04)
         first = torch.stack([self.uniform(env_idx, *MEAT_X), y0], dim=1)

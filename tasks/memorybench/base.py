@@ -19,9 +19,9 @@ import torch
 from mani_skill.utils.structs.articulation import Articulation
 from mani_skill.utils.structs.pose import Pose
 
-from sam2act_ms.models.rotation import quaternion_to_matrix
+from sam2act_ms.geometry.rotation import quaternion_to_matrix
 
-from tasks.base import CAMERA_NAMES, DEFAULT_CAMERA_SIZE, TabletopTaskEnv, balanced_variation  # noqa: F401
+from tasks.base import CAMERA_NAMES, DEFAULT_CAMERA_SIZE, TabletopTaskEnv  # noqa: F401
 
 # Button geometry (metres). Pressed means the cap moved down more than 3 mm, as in MemoryBench.
 BUTTON_BASE_HALF = (0.045, 0.045, 0.012)

@@ -1,7 +1,7 @@
 """Demonstrator success under every Colosseum setting: the check that perturbations keep the tasks solvable.
 
     python -m tasks.perturbations.report --seeds 20 [--tasks ReopenDrawer-v1 ...] [--settings none mo_size ...]
-                                         [--seed-start 0] [--workers 2] [--json out.json]
+                                         [--seed-start 500000] [--workers 2] [--json out.json]
 
 Runs each task's scripted demonstrator on seeds ``seed-start .. seed-start + seeds - 1`` under each setting
 (``none``, the 14 factors, ``all``) and prints a Markdown table, task x setting -> success. The envs have a
@@ -20,6 +20,7 @@ from typing import Iterable
 import gymnasium as gym
 
 import tasks
+from sam2act_ms.data.seeds import MEMORYBENCH_CHECK_SEED_START
 from sam2act_ms.utils.io import write_json_atomic
 from tasks.solvers.registry import get_demonstrator
 from tasks.perturbations import SETTINGS, applicable_factors
@@ -68,11 +69,13 @@ def jobs_for(env_ids: Iterable[str], settings: Iterable[str], seeds: list[int], 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--tasks", nargs="+", default=list(tasks.TASKS),
-                        choices=list(tasks.TASKS) + list(tasks.COLOSSEUM_TASKS))
+    parser.add_argument("--tasks", nargs="+", default=list(tasks.MEMORYBENCH_TASKS),
+                        choices=list(tasks.MEMORYBENCH_TASKS) + list(tasks.COLOSSEUM_TASKS))
     parser.add_argument("--settings", nargs="+", default=list(SETTINGS), choices=list(SETTINGS))
     parser.add_argument("--seeds", type=int, default=20, help="number of seeds per (task, setting)")
-    parser.add_argument("--seed-start", type=int, default=0)
+    parser.add_argument("--seed-start", type=int, default=MEMORYBENCH_CHECK_SEED_START,
+                        help=f"first seed (default: the demonstrator checks' range, {MEMORYBENCH_CHECK_SEED_START}, "
+                             "seeds no demonstrator was tuned on)")
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--json", default=None, help="also write {task: {setting: {seed: success}}} here")
     args = parser.parse_args(argv)

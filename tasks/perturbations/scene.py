@@ -22,12 +22,14 @@ import numpy as np
 import sapien
 import sapien.physx as physx
 import sapien.render
-from transforms3d.euler import euler2quat
+import torch
 
 from mani_skill.utils.registration import REGISTERED_ENVS
 from mani_skill.utils.structs.actor import Actor
 from mani_skill.utils.structs.articulation import Articulation
 from mani_skill.utils.structs.pose import Pose
+
+from sam2act_ms.geometry.rotation import euler_xyz_to_quaternion, yaw_quaternion
 
 from tasks.perturbations.config import TaskPerturbationConfig, load_task_config
 from tasks.perturbations.factors import GEOMETRY_FACTORS, parse_factor_names, resolve_factors
@@ -234,7 +236,7 @@ class ScenePerturbation:
             if config.mount is not None:
                 raise ValueError(f"camera_pose perturbs static cameras only; {uid!r} is mounted")
             base = config.pose.sp
-            delta = sapien.Pose(q=euler2quat(*offset.euler, "sxyz"))
+            delta = sapien.Pose(q=euler_xyz_to_quaternion(torch.tensor(offset.euler, dtype=torch.float64)).numpy())
             camera = env._sensors[uid].camera
             camera.set_local_pose(sapien.Pose(base.p + np.asarray(offset.position), base.q) * delta)
             # GPU-sim cameras cache their matrices; CPU ones read the pose from SAPIEN.
@@ -263,7 +265,8 @@ def _build_distractor(scene, spec: DistractorSpec, index: int) -> Actor:
 
 
 def _distractor_pose(spec: DistractorSpec) -> sapien.Pose:
-    return sapien.Pose([spec.xy[0], spec.xy[1], spec.rest_height], euler2quat(0.0, 0.0, spec.yaw))
+    q = yaw_quaternion(torch.tensor(spec.yaw, dtype=torch.float64)).numpy()
+    return sapien.Pose([spec.xy[0], spec.xy[1], spec.rest_height], q)
 
 
 def _place_distractor(actor: Actor, spec: DistractorSpec) -> None:

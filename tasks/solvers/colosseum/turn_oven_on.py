@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import sapien
-from transforms3d.quaternions import axangle2quat
+import torch
+
+from sam2act_ms.geometry.rotation import yaw_quaternion
 
 from tasks.planner import PlanningFailed, ScriptedArm, final_success, reset_for_demo
 from tasks.solvers.colosseum.common import HOVERS, first_feasible_chain, np0
@@ -15,7 +17,8 @@ TURN = np.deg2rad(90.0)
 
 def _turned(pose: sapien.Pose, centre: np.ndarray, angle: float) -> sapien.Pose:
     """``pose`` turned by ``angle`` about the knob's axis (world +z, the joint's) through ``centre``."""
-    return sapien.Pose(centre, axangle2quat([0.0, 0.0, 1.0], angle)) * sapien.Pose(-centre) * pose
+    turn = yaw_quaternion(torch.tensor(angle, dtype=torch.float64)).numpy()
+    return sapien.Pose(centre, turn) * sapien.Pose(-centre) * pose
 
 
 def solve(env, seed: int, variation: int | None = None) -> bool:
