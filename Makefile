@@ -31,6 +31,9 @@ demo: setup
 		REPRO_STAGE2_STEPS=$(DEMO_STAGE2_STEPS) REPRO_EVAL_EVERY=400 REPRO_WORKERS=$(DEMO_WORKERS) REPRO_STAGE2_PROCS=2 \
 		bash scripts/reproduce_task.sh ReopenDrawer-v1
 	$(PY) -m eval.memorybench --runs runs/demo --out runs/demo/memorybench
+	@echo "Rollout videos of test seed 1000000, SAM2Act then SAM2Act+:"
+	@for policy in sam2act sam2act_plus; do \
+		ls runs/demo/ReopenDrawer-v1/eval_$$policy/none/ReopenDrawer-v1/seed_1000000.mp4 || exit 1; done
 
 # The published numbers (results/memorybench_cpu.{json,md}): every MemoryBench task at CPU scale, one after the
 # other, with the sizes they were measured with (docs/results.md), and the random-pose baseline. Resumable: each

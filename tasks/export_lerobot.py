@@ -36,10 +36,12 @@ import numpy as np
 from tqdm import tqdm
 
 from sam2act_ms.data.episode import ARM_JOINTS, Episode
-from sam2act_ms.data.episode_file import EPISODES_DIRNAME, episode_paths, iter_episodes, load_episode
+from sam2act_ms.data.episode_file import (EPISODES_DIRNAME, CorruptEpisodeError, episode_paths, iter_episodes,
+                                          load_episode)
 from sam2act_ms.utils.cli import InputError, MissingInputError, check_output_dir, input_errors, make_parser, \
     positive_int
 from sam2act_ms.utils.io import atomic_path, write_json_atomic
+from tasks.recording.render import ObservationRenderer
 
 CODEBASE_VERSION = "v3.0"  # LeRobot's dataset format (lerobot >= 0.4.0 reads it)
 ROBOT_TYPE = "panda"
@@ -72,11 +74,10 @@ class Source:
     """One demo to export and where its frames go in the dataset."""
 
     index: int  # episode_index
-    task: str
+    task: str  # env id
     seed: int
     json_path: Path
-    num_steps: int  # control steps T
-    length: int  # frames: ceil(T / stride)
+    length: int  # frames: ceil(T / stride), T control steps
     start: int  # global index of its first frame
     instruction: str
     variation: int | None
@@ -95,8 +96,8 @@ class Plan:
     control_freq: float  # Hz
     fps: int  # control_freq / stride
     cameras: list[str]
-    joint_names: list[str]
-    action_dim: int
+    joint_names: list[str]  # observation.state's
+    action_names: list[str]  # the arm joints' targets, then the gripper command
 
 
 def plan_export(demos: Path, tasks: list[str] | None, stride: int | None) -> Plan:
@@ -106,15 +107,16 @@ def plan_export(demos: Path, tasks: list[str] | None, stride: int | None) -> Pla
     missing = [d.name for d in task_dirs if not (d / EPISODES_DIRNAME).is_dir()]
     if missing:
         raise MissingInputError(f"--tasks: no {missing} demos under --demos={str(demos)!r}")
-    episodes = [(d.name, e) for d in task_dirs for e in iter_episodes(d, load_observations=False)]
+    episodes = [(d, e) for d in task_dirs for e in iter_episodes(d, load_observations=False)]
     if not episodes:
         raise MissingInputError(f"--demos={str(demos)!r}: no committed successful episodes in {task_dirs}")
     first = episodes[0][1].meta
     shared = ("cameras", "image_size", "control_freq", "joint_names")
-    for task, e in episodes:
+    for task_dir, e in episodes:
         differ = [k for k in shared if e.meta.get(k) != first.get(k)]
         if differ:
-            raise InputError(f"{task} seed {e.seed} differs from the first episode in {differ}: export them apart")
+            raise InputError(f"{task_dir.name} seed {e.seed} differs from the first episode in {differ}: export "
+                             f"them apart")
     stride = stride or _common_obs_every([e for _, e in episodes])
     control_freq = float(first["control_freq"])
     fps = control_freq / stride
@@ -122,15 +124,19 @@ def plan_export(demos: Path, tasks: list[str] | None, stride: int | None) -> Pla
         raise InputError(f"--stride {stride}: LeRobot's fps must be a whole number, and {control_freq:g} Hz / "
                          f"{stride} is not")
     sources, start = [], 0
-    for index, (task, e) in enumerate(episodes):
-        json_path = episode_paths(demos / task, e.seed)["json"]
+    for index, (task_dir, e) in enumerate(episodes):
+        json_path = episode_paths(task_dir, e.seed)["json"]
         length = math.ceil(e.trajectory.num_steps / stride)
-        sources.append(Source(index, task, e.seed, json_path, e.trajectory.num_steps, length, start,
+        sources.append(Source(index, e.trajectory.env_id, e.seed, json_path, length, start,
                               e.meta["instruction"], e.meta.get("variation"), len(e.keyframes),
                               json.loads(json_path.read_text())["sam2act_ms"]["h5_sha256"]))
         start += length
-    return Plan(sources, stride, control_freq, int(fps), list(first["cameras"]), list(first["joint_names"]),
-                int(episodes[0][1].trajectory.actions.shape[1]))
+    joint_names = list(first["joint_names"])
+    action_names = joint_names[:ARM_JOINTS] + ["gripper"]
+    action_dim = episodes[0][1].trajectory.actions.shape[1]
+    if len(action_names) != action_dim:
+        raise InputError(f"actions have {action_dim} values; expected {len(action_names)} ({action_names})")
+    return Plan(sources, stride, control_freq, int(fps), list(first["cameras"]), joint_names, action_names)
 
 
 def _common_obs_every(episodes: list[Episode]) -> int:
@@ -150,12 +156,9 @@ def features(plan: Plan, video: dict) -> dict[str, dict]:
     out: dict[str, dict] = {video_key(c): {"dtype": "video", "shape": [height, width, 3],
                                            "names": ["height", "width", "channels"], "info": video_info}
                             for c in plan.cameras}
-    action_names = plan.joint_names[:ARM_JOINTS] + ["gripper"]
-    if len(action_names) != plan.action_dim:
-        raise InputError(f"actions have {plan.action_dim} values; expected {len(action_names)} ({action_names})")
     out["observation.state"] = {"dtype": "float32", "shape": [len(plan.joint_names)], "names": plan.joint_names}
     out["observation.tcp_pose"] = {"dtype": "float32", "shape": [7], "names": TCP_NAMES}
-    out["action"] = {"dtype": "float32", "shape": [plan.action_dim], "names": action_names}
+    out["action"] = {"dtype": "float32", "shape": [len(plan.action_names)], "names": plan.action_names}
     out.update({flag: {"dtype": "bool", "shape": [1], "names": None} for flag in FLAGS})
     out.update({name: {"dtype": dtype, "shape": [1], "names": None} for name, dtype in (
         ("timestamp", "float32"), ("frame_index", "int64"), ("episode_index", "int64"), ("index", "int64"),
@@ -189,7 +192,7 @@ class Renderers:
     """Camera envs that render states the demos did not store, one per set of env kwargs, built on first use."""
 
     def __init__(self):
-        self._built: dict[str, object] = {}
+        self._built: dict[str, ObservationRenderer] = {}
 
     def images(self, episode: Episode, states: np.ndarray) -> dict[str, np.ndarray]:
         """{camera: (F, H, W, 3) uint8} of ``states`` of ``episode`` (stored where rendered, else rendered)."""
@@ -206,9 +209,7 @@ class Renderers:
                 out[c][~stored] = rendered["sensor_data"][c]["rgb"]
         return out
 
-    def _renderer(self, episode: Episode):
-        from tasks.recording.render import ObservationRenderer
-
+    def _renderer(self, episode: Episode) -> ObservationRenderer:
         kwargs = episode.meta["render_env_kwargs"]
         key = json.dumps([episode.trajectory.env_id, kwargs], sort_keys=True)
         if key not in self._built:
@@ -366,6 +367,8 @@ def export(demos: str | Path, out: str | Path, tasks: list[str] | None = None, s
         renderers.close()
     info = write_metadata(root, plan, instructions, records, demos)
     shutil.rmtree(root / PROGRESS_DIR)
+    for stray in root.rglob(".*.tmp"):  # temp files of a run that was killed mid-write
+        stray.unlink()
     if out.exists():
         out.rmdir()  # empty, checked above
     root.rename(out)
@@ -387,7 +390,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    with input_errors(parser):
+    with input_errors(parser, CorruptEpisodeError):
         missing = [m for m in ("pyarrow", "pandas") if importlib.util.find_spec(m) is None]
         if missing:
             raise InputError(f"the export needs {' and '.join(missing)}: pip install -e '.[lerobot]'")

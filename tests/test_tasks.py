@@ -145,17 +145,20 @@ def test_demonstrator_solves_two_seeds(env_id):
 
 
 CUE_SEEDS = (7, 31, 2024, 5150, 424242)  # 5150 and 424242 flipped the wrist at the press before the fix
+QUICK_CUE_SEEDS = (5150,)  # what `make test` checks; `make test-slow` runs all of CUE_SEEDS (about 5 min a task)
 
 
-@pytest.fixture(scope="module", params=MEMORYBENCH_TASKS)
+@pytest.fixture(scope="module", params=[pytest.param((task, QUICK_CUE_SEEDS), id=task) for task in MEMORYBENCH_TASKS]
+                + [pytest.param((task, CUE_SEEDS), id=f"{task}-5seeds", marks=pytest.mark.slow)
+                   for task in MEMORYBENCH_TASKS])
 def cue_demos(request):
-    """Every variation of each of CUE_SEEDS, demonstrated and recorded -> (env_id, {seed: [(trajectory,
-    keyframes) per variation]})."""
-    env_id = request.param
+    """Every variation of each seed (QUICK_CUE_SEEDS, or CUE_SEEDS in ``make test-slow``), demonstrated and
+    recorded -> (env_id, {seed: [(trajectory, keyframes) per variation]})."""
+    env_id, seeds = request.param
     env = DemoRecorder(gym.make(env_id, obs_mode="state_dict", render_backend="none", control_mode="pd_joint_pos"))
     solve = get_demonstrator(env_id)
     demos = {}
-    for seed in CUE_SEEDS:
+    for seed in seeds:
         demos[seed] = []
         for k in range(NUM_VARIATIONS[env_id]):
             assert solve(env, seed, k), (env_id, seed, k)

@@ -13,7 +13,7 @@ memory:
   fuser_layers: 2
   fuser_kernel: 7
   window_per_task:      # the whole keyframe chain: every window starts at the episode start, as evaluation does
-    ReopenDrawer-v1: 12
+    ReopenDrawer-v1: 13   # its demos have 13 keyframes (12 before the canonical configurations)
     PutBlockBack-v1: 14
     RearrangeBlock-v1: 14
   default_window: 14

@@ -3,7 +3,7 @@ model: configs/model/sam2act_plus_cpu.yaml
 model_overrides: []
 init: runs/stage1/checkpoints/last.pt
 windows: 1               # one window per step, as the paper runs one sequence per GPU
-window: null             # memory.window_per_task: the whole chain, 12 for ReopenDrawer, 14 for the others
+window: null             # memory.window_per_task: 13 for ReopenDrawer (its whole chain), 14 for the others
 data:
   demos: data/demos
   tasks: [ReopenDrawer-v1, PutBlockBack-v1, RearrangeBlock-v1]
