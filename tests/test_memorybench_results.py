@@ -153,7 +153,8 @@ def _trained_run(task_dir, policy: str, stage: str, step: int, saved_at: float) 
 
 
 def test_rows_record_their_provenance_publish_their_weights_and_fill_the_readme(tmp_path, capsys):
-    from sam2act_ms.models.published import check_published, sha256_file
+    from sam2act_ms.models.published import check_published
+    from sam2act_ms.utils.io import sha256_file
 
     task, runs, out = "ReopenDrawer-v1", tmp_path / "runs", tmp_path / "results/memorybench_cpu"
     _trained_run(runs / task, "sam2act", "stage1", 3000, 11.0)

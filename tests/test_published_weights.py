@@ -14,7 +14,8 @@ from eval import memorybench, publish
 from sam2act_ms.models import load_model_config
 from sam2act_ms.models.checkpoint import load_policy
 from sam2act_ms.models.policy import SAM2ActPolicy, build_policy
-from sam2act_ms.models.published import check_published, record_path, sha256_file
+from sam2act_ms.models.published import check_published, record_path
+from sam2act_ms.utils.io import sha256_file
 from sam2act_ms.models.sam2act_plus import SAM2ActPlus, build_sam2act_plus, load_plus_config
 from sam2act_ms.utils.cli import InputError, MissingInputError
 from sam2act_ms.utils.config import to_dict

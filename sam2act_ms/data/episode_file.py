@@ -28,7 +28,6 @@ without json, or whose size/hash differs from the json, is an incomplete episode
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import re
 from pathlib import Path
@@ -38,7 +37,7 @@ import h5py
 import numpy as np
 
 from sam2act_ms.data.episode import Episode, Keyframes, NestedArrays, Trajectory
-from sam2act_ms.utils.io import atomic_path, write_json_atomic
+from sam2act_ms.utils.io import atomic_path, sha256_file, write_json_atomic
 
 FORMAT_VERSION = 2
 EPISODES_DIRNAME = "episodes"
@@ -107,14 +106,6 @@ def episode_paths(task_dir: str | Path, seed: int) -> dict[str, Path]:
     }
 
 
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 # --------------------------------------------------------------------------------------------------
 # writing
 
@@ -165,7 +156,7 @@ def write_episode(task_dir: str | Path, episode: Episode, env_info: dict) -> Pat
             "format_version": FORMAT_VERSION,
             "h5_file": paths["h5"].name,
             "h5_bytes": paths["h5"].stat().st_size,
-            "h5_sha256": _sha256(paths["h5"]),
+            "h5_sha256": sha256_file(paths["h5"]),
             "num_keyframes": len(kf),
             "num_rendered_frames": len(episode.frame_index),
             "control_freq": traj.control_freq,
@@ -205,7 +196,7 @@ def read_record(json_path: str | Path) -> dict:
         )
     if not h5_path.is_file():
         raise CorruptEpisodeError(f"{json_path}: its trajectory {h5_path.name} is missing")
-    if h5_path.stat().st_size != expected[0] or _sha256(h5_path) != expected[1]:
+    if h5_path.stat().st_size != expected[0] or sha256_file(h5_path) != expected[1]:
         raise CorruptEpisodeError(f"{h5_path}: size or sha256 differs from its commit record (partial write?)")
     try:
         with h5py.File(h5_path, "r") as f:

@@ -23,7 +23,7 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, save
 
 from sam2act_ms.utils.cli import InputError, MissingInputError
-from sam2act_ms.utils.io import write_bytes_atomic, write_json_atomic
+from sam2act_ms.utils.io import sha256_file, write_bytes_atomic, write_json_atomic
 
 FORMAT = "sam2act-ms published weights"
 FORMAT_VERSION = 1
@@ -47,14 +47,6 @@ def is_safetensors(path: str | Path) -> bool:
         return False
     (length,) = struct.unpack("<Q", head[:8])
     return head[8:9] == b"{" and 8 + length <= path.stat().st_size
-
-
-def sha256_file(path: str | Path) -> str:
-    digest = hashlib.sha256()
-    with Path(path).open("rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def write_published(state: dict, out: str | Path, provenance: dict) -> dict:
@@ -111,4 +103,4 @@ def read_published(path: str | Path, map_location: str | torch.device = "cpu") -
 
 
 __all__ = ["FORMAT", "NETWORKS", "SUFFIX", "check_published", "is_safetensors", "read_published", "record_path",
-           "sha256_file", "write_published"]
+           "write_published"]
