@@ -103,7 +103,7 @@ class _EveryNSteps(gym.Wrapper):
 
 def _cue_seen(task) -> bool:
     """The memory cue (MemoryBench's button press) has happened before this observation."""
-    return bool(task.evaluate().get("button_pressed", torch.zeros(1, dtype=torch.bool))[0])
+    return subgoal_flags(task).get("button_pressed", False)
 
 
 DECISION_RADIUS = 0.03  # m: a predicted target this close to a variation's decision target is a decision
