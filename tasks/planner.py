@@ -49,6 +49,35 @@ SETTLE_AT_REST = 1e-6  # rad per control step: an arm held off its target by a c
 MAX_SETTLE_STEPS = 100
 CANONICAL_TOLERANCE = 1e-7  # rad: the null-space walk to the canonical configuration stops below this step
 CANONICAL_ITERATIONS = 200
+# A straight motion longer than this many control steps is treated as unplannable: a demo's motions take tens of
+# steps, and a screw path whose time parameterization crawls (seen near a wrist singularity: 12,000 steps in four
+# motions, 3.9 GB of recorded states) would otherwise stall a generation run on one seed.
+MAX_MOTION_STEPS = 1000
+# Near a singularity mplib's screw stepping crawls: thousands of joint steps of 0.1 rad each, whose time
+# parameterization then ran for minutes. A normal straight motion takes 5-30 of them; past this many the walk is
+# stopped and the motion counts as unplannable.
+MAX_SCREW_WAYPOINTS = 500
+
+
+class _ScrewWalkTooLong(Exception):
+    pass
+
+
+class _CountingWorld:
+    """Stands in for mplib's planning world during one screw plan: mplib checks collisions once per joint step,
+    so counting those calls stops the walk at ``MAX_SCREW_WAYPOINTS`` steps without changing its arithmetic."""
+
+    def __init__(self, world):
+        self._world, self._checks = world, 0
+
+    def collide(self, *args, **kwargs):
+        self._checks += 1
+        if self._checks > MAX_SCREW_WAYPOINTS:
+            raise _ScrewWalkTooLong
+        return self._world.collide(*args, **kwargs)
+
+    def __getattr__(self, name):
+        return getattr(self._world, name)
 
 
 class PlanningFailed(RuntimeError):
@@ -107,7 +136,8 @@ class ScriptedArm:
         flipped = pose * sapien.Pose(q=[0.0, 0.0, 0.0, 1.0])
         plans = [p for p in (self._screw(pose, start), self._screw(flipped, start)) if p is not None]
         if not plans:
-            raise PlanningFailed(f"no plan to pose p={np.round(pose.p, 3)} q={np.round(pose.q, 3)}")
+            raise PlanningFailed(f"no plan to pose p={np.round(pose.p, 3)} q={np.round(pose.q, 3)} "
+                                 f"(none, or none within {MAX_MOTION_STEPS} control steps)")
         return min(plans, key=lambda p: np.abs(p["position"][-1] - start[:7]).max() if len(p["position"]) else 0.0)
 
     def execute(self, plan: dict, ignore_collision: bool = False, refine_steps: int = 5) -> None:
@@ -136,7 +166,8 @@ class ScriptedArm:
         return MAX_SETTLE_STEPS
 
     def _screw(self, pose: sapien.Pose, start: np.ndarray) -> dict | None:
-        """mplib's screw plan to ``pose``, landed on it; None if there is none.
+        """mplib's screw plan to ``pose``, landed on it; None if there is none (or its walk is longer than
+        ``MAX_SCREW_WAYPOINTS`` joint steps, or the motion longer than ``MAX_MOTION_STEPS`` control steps).
 
         mplib walks the screw in joint steps of ``qpos_step`` and reports a failure when its last, partial step is
         shorter than 1e-4 (twist norm), as it is when the distance falls just past a whole number of steps: the
@@ -145,14 +176,18 @@ class ScriptedArm:
         planning_pose = self.solver._transform_pose_for_planning(pose)
         goal = np.concatenate([planning_pose.p, planning_pose.q])
         for qpos_step in SCREW_STEPS:
+            planner = self.solver.planner
+            world, planner.planning_world = planner.planning_world, _CountingWorld(planner.planning_world)
             with contextlib.redirect_stdout(io.StringIO()):  # mplib prints planner failures to stdout
                 try:
-                    result = self.solver.planner.plan_screw(
+                    result = planner.plan_screw(
                         goal, start, qpos_step=qpos_step, time_step=self.base_env.control_timestep,
                         use_point_cloud=self.solver.use_point_cloud)
-                except RuntimeError:  # mplib's time parameterization rejects degenerate paths
+                except (RuntimeError, _ScrewWalkTooLong):  # RuntimeError: TOPP rejects degenerate paths
                     continue
-            if result["status"] == "Success":
+                finally:
+                    planner.planning_world = world
+            if result["status"] == "Success" and len(result["position"]) <= MAX_MOTION_STEPS:
                 landed = self._land_on_goal(result, start, self.solver.planner.transform_goal_to_wrt_base(goal))
                 return self._to_canonical(landed, start) if self.path_independent else landed
         return None

@@ -19,6 +19,7 @@ from sam2act_ms.data.episode_file import (
 )
 from sam2act_ms.data.mcap_episode import read_episode_mcap
 from tasks.solvers.registry import get_demonstrator
+from tasks.recording.recorder import MAX_DEMO_STEPS
 from tasks.recording.render import StateRestoreError
 from tasks.generate import EpisodeGenerator, GenerateConfig, generate
 
@@ -217,3 +218,37 @@ def test_parallel_workers_match_a_single_process_run(run, tmp_path):
             parallel.observations["sensor_data"]["base_camera"]["depth"],
             single.observations["sensor_data"]["base_camera"]["depth"],
         )
+
+
+def test_a_demo_past_its_step_budget_is_a_failed_seed_with_the_reason(tmp_path):
+    """One seed whose motions do not converge must not stall a run: the recorder stops the demonstrator at its
+    step budget, and the seed is recorded as failed, saying so."""
+    config = GenerateConfig(task=TASK, episodes=1, out=str(tmp_path), seed_start=SEEDS[0])
+    generator = EpisodeGenerator(config)
+    assert generator.recorder.max_steps == MAX_DEMO_STEPS
+    generator.recorder.max_steps = 10  # a PickCube demo takes about a hundred
+    summary = generate(config, generator)
+    assert summary["episodes_succeeded"] == 0
+    status, reason = episode_status(tmp_path / TASK, SEEDS[0])
+    assert status == "failed" and "budget of 10 control steps" in reason, reason
+
+
+def test_a_motion_longer_than_the_limits_is_not_planned(run, monkeypatch):
+    """A screw walk that crawls (near a singularity) or a motion that would take too long counts as unplannable,
+    so the demonstrator tries its next candidate or fails the seed, in bounded time."""
+    from tasks import planner
+
+    env = run.generator.recorder
+    env.reset(seed=SEEDS[0])
+    arm = planner.ScriptedArm(env)
+    goal = arm.top_down_pose(env.unwrapped.agent.tcp.pose.p[0].cpu().numpy() + [0.05, 0.0, -0.05])
+    assert len(arm.plan(goal)["position"]) > 2
+    with monkeypatch.context() as patch:
+        patch.setattr(planner, "MAX_MOTION_STEPS", 2)
+        with pytest.raises(planner.PlanningFailed, match="within 2 control steps"):
+            arm.plan(goal)
+    with monkeypatch.context() as patch:  # the screw walk itself stopped (its collision checks counted)
+        patch.setattr(planner, "MAX_SCREW_WAYPOINTS", 0)
+        with pytest.raises(planner.PlanningFailed):
+            arm.plan(goal)
+    assert len(arm.plan(goal)["position"]) > 2  # the planning world is mplib's own again

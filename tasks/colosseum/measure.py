@@ -4,13 +4,16 @@
                                       [--json results/colosseum_demonstrators.json]
 
 Each task's demonstrator runs state-only through the same recorder as ``tasks.generate`` (variation
-``seed % variations``, as generate gives it), and the keyframes are counted with generate's rule. Prints a Markdown
-table: task, succeeded / episodes, success rate, keyframes_mean (over the solved demos), seconds per demo.
+``seed % variations``, as generate gives it, and the same step budget, ``DemoRecorder.max_steps``), and the
+keyframes are counted with generate's rule. Prints a Markdown table: task, succeeded / episodes, success rate,
+keyframes_mean (over the solved demos), seconds per demo, the slowest demo's seed and seconds, and the peak resident
+memory of the processes that ran the task (each chunk of seeds runs in a fresh process). A seed that stops on the budget, or whose demonstrator raises, is a
+failed seed with its reason in the JSON.
 """
 from __future__ import annotations
 
-import argparse
 import multiprocessing
+import resource
 import sys
 import time
 
@@ -20,6 +23,7 @@ import numpy as np
 import tasks
 from sam2act_ms.data.seeds import COLOSSEUM_CHECK_SEED_START
 from sam2act_ms.data.episode import Keyframes
+from sam2act_ms.utils.cli import make_parser, positive_int
 from sam2act_ms.utils.io import write_json_atomic
 from tasks.base import balanced_variation
 from tasks.recording.recorder import DemoRecorder
@@ -29,7 +33,8 @@ _RECORDERS: dict[str, DemoRecorder] = {}
 
 
 def run_seeds(job: tuple[str, list[int]]) -> tuple[str, list[dict]]:
-    """One row per seed: seed, success, keyframes (solved demos only), seconds."""
+    """One row per seed: seed, success, keyframes (solved demos only), seconds, the process's peak resident memory
+    so far (MiB) and, for a failed seed that raised, the reason."""
     env_id, seeds = job
     if env_id not in _RECORDERS:
         _RECORDERS[env_id] = DemoRecorder(gym.make(env_id, obs_mode="state_dict", render_backend="none",
@@ -41,8 +46,17 @@ def run_seeds(job: tuple[str, list[int]]) -> tuple[str, list[dict]]:
         start = time.perf_counter()
         recorder.clear()
         np.random.seed(seed % 2**32)
-        solved = bool(solve(recorder, seed, balanced_variation(seed, recorder.unwrapped.num_variations)))
-        row = {"seed": seed, "success": solved, "seconds": round(time.perf_counter() - start, 3)}
+        reason = None
+        try:
+            solved = bool(solve(recorder, seed, balanced_variation(seed, recorder.unwrapped.num_variations)))
+        except Exception as e:  # noqa: BLE001 -- as tasks.generate: one seed's crash is that seed's failure
+            solved, reason = False, f"{type(e).__name__}: {e}"
+        if not solved and reason is None and recorder.failure is not None:
+            reason = f"planning failed at step {recorder.failure[0]}: {recorder.failure[1]}"
+        row = {"seed": seed, "success": solved, "seconds": round(time.perf_counter() - start, 3),
+               "peak_mib": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)}
+        if reason is not None:
+            row["reason"] = reason
         if solved:
             row["keyframes"] = len(Keyframes.from_trajectory(recorder.trajectory()))
         rows.append(row)
@@ -51,41 +65,46 @@ def run_seeds(job: tuple[str, list[int]]) -> tuple[str, list[dict]]:
 
 def summarize(rows: list[dict]) -> dict:
     solved = [r for r in rows if r["success"]]
+    slowest = max(rows, key=lambda r: r["seconds"])
     return {
         "episodes": len(rows), "succeeded": len(solved), "success_rate": round(len(solved) / len(rows), 4),
         "keyframes_mean": round(float(np.mean([r["keyframes"] for r in solved])), 2) if solved else None,
         "seconds_per_demo": round(float(np.mean([r["seconds"] for r in rows])), 3),
+        "slowest_seed": slowest["seed"], "slowest_seconds": slowest["seconds"],
+        "peak_mib": max(r["peak_mib"] for r in rows),
         "failed_seeds": [r["seed"] for r in rows if not r["success"]],
+        "failure_reasons": {str(r["seed"]): r["reason"] for r in rows if "reason" in r},
     }
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = make_parser("tasks.colosseum.measure", __doc__)
     parser.add_argument("--tasks", nargs="+", default=list(tasks.COLOSSEUM_TASKS), choices=list(tasks.COLOSSEUM_TASKS))
-    parser.add_argument("--seeds", type=int, default=100)
+    parser.add_argument("--seeds", type=positive_int, default=100, help="seeds per task")
     parser.add_argument("--seed-start", type=int, default=COLOSSEUM_CHECK_SEED_START,
                         help="first seed (default: the Colosseum demonstrator checks' range)")
-    parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--json", default=None)
+    parser.add_argument("--workers", type=positive_int, default=1, help="processes, each running whole chunks")
+    parser.add_argument("--json", default=None, help="also write the summary here (atomically)")
     args = parser.parse_args(argv)
-    if args.seeds < 1 or args.workers < 1:
-        parser.error("--seeds and --workers must be >= 1")
     seeds = list(range(args.seed_start, args.seed_start + args.seeds))
     chunk = max(1, -(-len(seeds) // 4))
     jobs = [(t, seeds[i:i + chunk]) for t in args.tasks for i in range(0, len(seeds), chunk)]
     start = time.time()
-    outcomes = map(run_seeds, jobs) if args.workers == 1 else \
-        multiprocessing.get_context("spawn").Pool(args.workers).imap_unordered(run_seeds, jobs)
+    # A fresh process per chunk (maxtasksperchild=1), so that a chunk's peak memory is its task's alone.
+    pool = multiprocessing.get_context("spawn").Pool(args.workers, maxtasksperchild=1)
+    outcomes = pool.imap_unordered(run_seeds, jobs)
     rows: dict[str, list[dict]] = {}
     for done, (env_id, part) in enumerate(outcomes, 1):
         rows.setdefault(env_id, []).extend(part)
         print(f"[{done}/{len(jobs)}] {env_id}: {sum(r['success'] for r in part)}/{len(part)} "
               f"({time.time() - start:.0f} s)", file=sys.stderr, flush=True)
     summary = {t: summarize(sorted(rows[t], key=lambda r: r["seed"])) for t in args.tasks}
-    print("| task | succeeded | success_rate | keyframes_mean | seconds per demo |\n|---|---|---|---|---|")
+    print("| task | succeeded | success_rate | keyframes_mean | seconds per demo | slowest (seed: s) | peak MiB |\n"
+          "|---|---|---|---|---|---|---|")
     for t, s in summary.items():
         print(f"| `{t}` | {s['succeeded']}/{s['episodes']} | {s['success_rate']:.2f} | {s['keyframes_mean']} | "
-              f"{s['seconds_per_demo']:.2f} |")
+              f"{s['seconds_per_demo']:.2f} | {s['slowest_seed']}: {s['slowest_seconds']:.1f} | {s['peak_mib']:.0f} |")
+    pool.close()
     if args.json:
         write_json_atomic(args.json, {"seeds": [seeds[0], seeds[-1]], "workers": args.workers, "tasks": summary})
 

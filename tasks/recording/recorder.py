@@ -29,6 +29,15 @@ def _unbatch_state(state: dict, prefix: str = "") -> dict:
     }
 
 
+MAX_DEMO_STEPS = 5000
+"""Control steps a demonstrator may take before it is stopped (a MemoryBench demo takes about 700, a Colosseum
+one 200-450): one seed whose motions cannot converge must not stall or exhaust a generation run."""
+
+
+class DemoBudgetExceeded(RuntimeError):
+    """The demonstrator used up its step budget (``DemoRecorder.max_steps``): the seed is recorded as failed."""
+
+
 class DemoRecorder(gymnasium.Wrapper):
     """Wraps a state-only env (obs_mode 'state_dict' or 'none', render_backend 'none', control_mode
     'pd_joint_pos', num_envs=1) and records every step.
@@ -40,13 +49,19 @@ class DemoRecorder(gymnasium.Wrapper):
     (``set_ignore_collision``, before each motion segment) and memory decision (``set_memory_decision``: the
     motion's goal depends on the episode's variation and comes after the cue).
 
+    A demo is stopped with :class:`DemoBudgetExceeded` at its ``max_steps``-th step (its record, and memory, are
+    bounded); ``tasks.generate`` records the seed as failed with that reason.
+
     Every reset rebuilds the scene (``options["reconfigure"] = True``): PhysX keeps contact caches across
     plain resets, so without it a demo would depend (at the 1e-6 level, growing through contacts) on the
     episodes run before it in the same process.
     """
 
-    def __init__(self, env: gymnasium.Env):
+    def __init__(self, env: gymnasium.Env, max_steps: int = MAX_DEMO_STEPS):
         super().__init__(env)
+        if max_steps < 1:
+            raise ValueError(f"max_steps must be >= 1, got {max_steps}")
+        self.max_steps = max_steps
         base = env.unwrapped
         if base.num_envs != 1:
             raise ValueError(f"DemoRecorder records one env, got num_envs={base.num_envs}")
@@ -108,6 +123,9 @@ class DemoRecorder(gymnasium.Wrapper):
     def step(self, action):
         if not self.has_record:
             raise RuntimeError("call reset(seed=...) on the DemoRecorder before step")
+        if self.num_steps >= self.max_steps:
+            raise DemoBudgetExceeded(f"the demonstrator used its budget of {self.max_steps} control steps "
+                                     f"(seed {self._reset_kwargs['seed']})")
         obs, reward, terminated, truncated, info = self.env.step(action)
         action_np = action.detach().cpu().numpy() if isinstance(action, torch.Tensor) else np.asarray(action)
         self._actions.append(action_np.reshape(-1).astype(np.float32))
