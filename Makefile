@@ -9,7 +9,7 @@ DEMO_STAGE2_STEPS ?= 500
 DEMO_WORKERS ?= 2
 EVAL_EPISODES ?= 6
 
-.PHONY: setup test test-slow demo reproduce gallery bench clean
+.PHONY: setup test test-slow demo reproduce colosseum gallery bench clean
 
 setup:
 	@bash scripts/setup.sh
@@ -48,6 +48,12 @@ reproduce: setup
 		--out runs/memorybench/random
 	$(PY) -m eval.memorybench --runs runs/memorybench --out results/memorybench_cpu \
 		--publish-weights results/weights --readme README.md
+
+# The Colosseum result (results/colosseum_cpu.{json,md,png}, docs/evaluation.md): one multi-task stage-1 SAM2Act on
+# the unperturbed demos of 8 suite tasks, evaluated under none, each factor that applies and all, and the random-pose
+# baseline. Sizes: the COLOSSEUM_* variables of scripts/colosseum.sh. Resumable: each step skips what is done.
+colosseum: setup
+	bash scripts/colosseum.sh
 
 gallery: setup
 	$(PY) -m tasks.demo_gallery --out docs
