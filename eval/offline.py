@@ -127,17 +127,16 @@ def main(argv: list[str] | None = None) -> int:
     except (FileNotFoundError, ValueError) as e:
         parser.error(f"--checkpoint {args.checkpoint}: {e}")
     tasks = args.tasks or [t for t in info["data"].get("tasks", []) if t in available] or available
-    cfg = policy.policy.cfg if hasattr(policy, "policy") else policy.cfg
     try:
-        episodes = load_eval_episodes(demos, tasks, args.episodes, cameras=list(cfg.render.cameras), progress=True)
+        episodes = load_eval_episodes(demos, tasks, args.episodes, cameras=list(policy.cfg.render.cameras),
+                                      progress=True)
     except (KeyError, ValueError, CorruptEpisodeError) as e:
         parser.error(f"--demos {args.demos}: {e.args[0] if isinstance(e, KeyError) else e}")
     torch.manual_seed(0)
-    if args.clear_memory_at_decision and not hasattr(policy, "bank"):
+    if args.clear_memory_at_decision and not policy.has_memory:
         parser.error(f"--clear-memory-at-decision: {args.checkpoint} is a {info['stage']} checkpoint without a "
                      "memory; give a stage-2 (SAM2Act+) one")
-    result = offline_metrics(policy, episodes, device, progress=True,
-                             clear_memory_at_decision=args.clear_memory_at_decision)
+    result = offline_metrics(policy, episodes, progress=True, clear_memory_at_decision=args.clear_memory_at_decision)
     report = {"checkpoint": {"path": str(checkpoint.resolve()), "stage": info["stage"], "step": info["step"],
                              "saved_at": info.get("saved_at")},
               "demos": str(demos.resolve()), "episodes_per_task": args.episodes,

@@ -1,10 +1,11 @@
 """Open-loop (teacher-forced) metrics: a policy fed the recorded keyframe-chain observations of held-out demos,
 each step scored against the next keyframe. ``python -m eval.offline`` is the command that writes them as a report.
 
-For every episode the policy is reset and fed the recorded observations of the episode's keyframe chain (state 0,
-k_0, ..., k_{K-2}; ``sam2act_ms.data.replay``), each labelled with the next keyframe k_0, ..., k_{K-1}. The policy
-never acts, so every step sees the demo's own observation (teacher forcing); SAM2Act+ keeps its memory along the
-chain as it does in closed loop. Per task (``overall``) and per keyframe index (the position in the chain):
+For every episode the policy (a ``sam2act_ms.models.protocol.KeyframePolicy``) is reset with the episode's seed and
+fed the recorded observations of the episode's keyframe chain (state 0, k_0, ..., k_{K-2};
+``sam2act_ms.data.replay``), each labelled with the next keyframe k_0, ..., k_{K-1}. The policy never acts, so every
+step sees the demo's own observation (teacher forcing); SAM2Act+ keeps its memory along the chain as it does in
+closed loop. Per task (``overall``) and per keyframe index (the position in the chain):
 
 - ``coarse_cm`` / ``fine_cm``: distance of the coarse branch's point / the predicted position (the fine branch's
   point) to the label position, in cm: mean, median and the share within 1, 2 and 5 cm;
@@ -36,6 +37,7 @@ from sam2act_ms.data.episode import Episode, map_nested
 from sam2act_ms.data.episode_file import EPISODES_DIRNAME, iter_episodes
 from sam2act_ms.data.replay import OBS_CAMERA_KEYS, plan_episode
 from sam2act_ms.data.seeds import TEST_SEED_START, VALIDATION_SEED_START
+from sam2act_ms.models.protocol import KeyframePolicy
 from sam2act_ms.utils.cli import MissingInputError
 
 THRESHOLDS_CM = (1, 2, 5)
@@ -98,10 +100,10 @@ def load_eval_episodes(root: str | Path, tasks: Sequence[str], max_episodes: int
     return episodes
 
 
-def batched_observation(obs: Mapping[str, Any], device: torch.device | str = "cpu") -> dict:
-    """A stored observation (``Episode.observation(t)``, leaves without a batch dim) -> torch tensors with batch
+def batched_observation(obs: Mapping[str, Any]) -> dict:
+    """A stored observation (``Episode.observation(t)``, leaves without a batch dim) -> CPU torch tensors with batch
     dim 1, as ``env.get_obs()`` of a ManiSkill env with one sub-env returns them."""
-    return map_nested(dict(obs), lambda x: torch.as_tensor(np.asarray(x), device=device)[None])
+    return map_nested(dict(obs), lambda x: torch.as_tensor(np.asarray(x))[None])
 
 
 # --------------------------------------------------------------------------------------------------- metrics
@@ -110,7 +112,7 @@ class StepResult:
     """One teacher-forced step: the observation at chain position ``index``, labelled with keyframe ``index``."""
 
     index: int
-    coarse_cm: float  # nan when the policy does not report its coarse point
+    coarse_cm: float  # nan when the policy has no coarse point
     fine_cm: float
     rotation_deg: float
     gripper_ok: bool
@@ -162,47 +164,42 @@ def memory_decision_correct(prediction: np.ndarray, label: np.ndarray, anchors: 
     return bool(distances[variation] < others.min())
 
 
-def predict_step(policy: Any, obs: dict, instruction: str) -> tuple[np.ndarray, np.ndarray, bool, bool, np.ndarray]:
-    """-> fine position (3,), quaternion (4,), gripper open, ignore collision, coarse position (3,) (nan when the
-    policy has no ``predict_keyframe``)."""
-    if hasattr(policy, "predict_keyframe"):
-        p = policy.predict_keyframe(obs, instruction)
-        position, quaternion, gripper, collision, coarse = (p.position, p.quaternion, p.gripper_open,
-                                                             p.ignore_collision, p.coarse_position)
-    else:
-        position, quaternion, gripper, collision = policy.predict(obs, instruction)
-        coarse = None
+def predict_step(policy: KeyframePolicy, obs: Mapping[str, Any], instruction: str
+                 ) -> tuple[np.ndarray, np.ndarray, bool, bool, np.ndarray]:
+    """``policy.predict_keyframe`` of the first sub-env, as numpy: fine position (3,), quaternion (4,), gripper
+    open, ignore collision, coarse position (3,) (nan when the policy has no coarse point)."""
+    p = policy.predict_keyframe(obs, instruction)
 
-    def vector(x: Any) -> np.ndarray:
-        return torch.as_tensor(x)[0].detach().double().cpu().numpy()
+    def vector(x: torch.Tensor) -> np.ndarray:
+        return x[0].detach().double().cpu().numpy()
 
-    coarse_xyz = vector(coarse) if coarse is not None else np.full(3, np.nan)
-    return (vector(position), vector(quaternion), bool(torch.as_tensor(gripper)[0]),
-            bool(torch.as_tensor(collision)[0]), coarse_xyz)
+    return (vector(p.position), vector(p.quaternion), bool(p.gripper_open[0]), bool(p.ignore_collision[0]),
+            vector(p.coarse_position))
 
 
-def episode_steps(policy: Any, episode: Episode, device: torch.device | str = "cpu",
-                  clear_memory_at_decision: bool = False) -> list[StepResult]:
-    """``policy.reset()``, then one ``predict`` per chain observation, in order -> the step results.
+def episode_steps(policy: KeyframePolicy, episode: Episode, clear_memory_at_decision: bool = False
+                  ) -> list[StepResult]:
+    """``policy.reset(episode.seed)``, then one ``predict_keyframe`` per chain observation, in order -> the step
+    results.
 
-    ``clear_memory_at_decision``: empty the policy's memory bank (SAM2Act+'s ``bank``) just before the memory
-    decision, so the decision is made from the current observation alone. If it is still right, the policy reads the
-    answer off the scene (e.g. an episode it has memorised), not off its memory."""
+    ``clear_memory_at_decision``: empty the policy's memory (``clear_memory``: SAM2Act+'s bank) just before the
+    memory decision, so the decision is made from the current observation alone. If it is still right, the policy
+    reads the answer off the scene (e.g. an episode it has memorised), not off its memory."""
     instruction = episode.meta.get("instruction")
     if not instruction:
         raise ValueError(f"{episode.trajectory.env_id} seed {episode.seed}: the episode records no instruction")
     kf = episode.keyframes
     memory = memory_fields(episode)
-    policy.reset()
+    policy.reset(episode.seed)
     steps = []
     for i, t in enumerate(chain_frames(episode)):
         k = episode.next_keyframe(int(t))
         assert k == i, (k, i)  # the chain's i-th observation is labelled with keyframe i
         decision = memory is not None and k == int(np.argmax(memory[0]))
         if decision and clear_memory_at_decision:
-            policy.bank.clear()
+            policy.clear_memory()
         position, quaternion, gripper, collision, coarse = predict_step(
-            policy, batched_observation(episode.observation(int(t)), device), instruction)
+            policy, batched_observation(episode.observation(int(t))), instruction)
         label = np.asarray(kf.tcp_pose[k], np.float64)
         correct = memory_decision_correct(position, label[:3], memory[1], memory[2]) if decision else None
         steps.append(StepResult(
@@ -258,23 +255,20 @@ def _memory_summary(episodes: Sequence[Episode], steps: Sequence[list[StepResult
             "episodes": usable, "reason": None if decisions else NO_DECISION}
 
 
-def offline_metrics(policy: Any, episodes: Iterable[Episode], device: torch.device | str | None = None,
-                    progress: bool = False, clear_memory_at_decision: bool = False) -> dict:
-    """Teacher-forced metrics of ``policy`` (anything with ``reset()`` and ``predict(obs, instruction)``, ideally
-    ``predict_keyframe``) on ``episodes`` (run in the given order, each from ``reset()``) -> ``{"tasks": {task:
-    {"episodes", "seeds", "overall", "per_keyframe", "memory_decision"}}}``; see the module docstring. The policy is
-    left reset. ``clear_memory_at_decision``: see ``episode_steps`` (the policy must have a memory ``bank``)."""
-    if clear_memory_at_decision and not hasattr(policy, "bank"):
+def offline_metrics(policy: KeyframePolicy, episodes: Iterable[Episode], progress: bool = False,
+                    clear_memory_at_decision: bool = False) -> dict:
+    """Teacher-forced metrics of ``policy`` on ``episodes`` (run in the given order, each from ``reset(seed)``; the
+    observations are given on the CPU, the policy moves them where it computes) -> ``{"tasks": {task: {"episodes",
+    "seeds", "overall", "per_keyframe", "memory_decision"}}}``; see the module docstring. The policy is left reset.
+    ``clear_memory_at_decision``: see ``episode_steps`` (the policy must have a memory, ``has_memory``)."""
+    if clear_memory_at_decision and not policy.has_memory:
         raise ValueError(f"clear_memory_at_decision: {type(policy).__name__} has no memory bank to clear "
                          "(a SAM2Act+ checkpoint has one)")
-    if device is None:
-        params = getattr(policy, "parameters", None)
-        device = next(params()).device if callable(params) else torch.device("cpu")
     episodes = list(episodes)
     by_task: dict[str, list[tuple[Episode, list[StepResult]]]] = defaultdict(list)
     for episode in tqdm(episodes, desc="offline", unit="episode", disable=not progress):
         by_task[episode.trajectory.env_id].append(
-            (episode, episode_steps(policy, episode, device, clear_memory_at_decision)))
+            (episode, episode_steps(policy, episode, clear_memory_at_decision)))
     policy.reset()
     results: dict[str, dict] = {}
     for task, runs in by_task.items():

@@ -4,8 +4,10 @@ At each keyframe step the task state is rendered by a camera twin of the physics
 when the policy needs an observation), the policy predicts the next keyframe pose, gripper state and
 ignore-collision flag, and :class:`KeyframeExecutor` carries it out: the demonstrators' scripted arm moves there
 (on MemoryBench ending in the pose's canonical joint configuration, whatever the path: ``tasks.planner``), then the
-gripper opens or closes. An episode ends on success or after ``max_keyframes`` steps. SAM2Act+ keeps its memory
-across the steps of one episode and is reset at the start of the next (``policy.reset()``).
+gripper opens or closes. An episode ends on success or after ``max_keyframes`` steps. The policy is a
+``sam2act_ms.models.protocol.KeyframePolicy``, reset at the start of each episode with its seed
+(``policy.reset(seed)``): SAM2Act+ keeps its memory across the steps of one episode, the random baseline draws the
+episode's own poses.
 """
 from __future__ import annotations
 
@@ -22,13 +24,10 @@ import tasks  # noqa: F401  (registers the task pack)
 from eval.open_loop import predict_step
 from eval.video import EpisodeVideo, Prediction
 from sam2act_ms.data.episode import map_nested
-from sam2act_ms.models.policy import SAM2ActPolicy
-from sam2act_ms.models.sam2act_plus import SAM2ActPlus
+from sam2act_ms.models.protocol import KeyframePolicy
 from tasks.planner import PlanningFailed, ScriptedArm
 from tasks.recording.render import ObservationRenderer
 from tasks.base import balanced_variation
-
-Policy = SAM2ActPolicy | SAM2ActPlus
 
 
 @dataclass
@@ -163,7 +162,7 @@ class Rollout:
             seen["sensor_param"][name] = sensor.get_params()  # a wrist camera moves
         return seen
 
-    def run(self, policy: Policy, seed: int, max_keyframes: int, frames: list[np.ndarray] | None = None,
+    def run(self, policy: KeyframePolicy, seed: int, max_keyframes: int, frames: list[np.ndarray] | None = None,
             variation: int | None = None, states: list[dict] | None = None,
             video: EpisodeVideo | None = None) -> EpisodeResult:
         """One episode from ``reset(seed=seed)`` in ``variation`` (default: ``balanced_variation(seed)``, so
@@ -186,7 +185,7 @@ class Rollout:
             env = _EveryNSteps(env, video.options.every,
                                lambda: video.moving(self.pictures(video.cameras), subgoal_flags(task)))
         executor = KeyframeExecutor(env)
-        policy.reset()
+        policy.reset(seed)
         failures, steps = 0, 0
         trace: list[dict] = []
         success = False

@@ -1,7 +1,7 @@
 """Generate scripted demonstrations.
 
     python -m tasks.generate --task ReopenDrawer-v1 --episodes 100 --out data/demos \\
-        [--seed-start S] [--workers W] [--mcap] [--obs-every N] [--image-size PX] [--variation K]
+        [--seed-start S] [--workers W] [--shard K/N] [--mcap] [--obs-every N] [--image-size PX] [--variation K]
         [--perturbation FACTOR [FACTOR ...]]
 
 Each seed runs the task's registered demonstrator in a state-only env wrapped in a DemoRecorder, finds the
@@ -13,6 +13,11 @@ Seeds (``sam2act_ms.data.seeds``): training demos use seeds from ``TRAIN_SEED_ST
 training run scores itself on (``data.eval_demos``) seeds from ``VALIDATION_SEED_START`` (900,000), test/evaluation
 episodes seeds from ``TEST_SEED_START`` (1,000,000); a range may not straddle the test boundary, so no test seed is
 trained on. Use a separate ``--out`` for each range (summary.json describes the last run's range).
+
+``--shard K/N`` runs only the seeds whose index from --seed-start is K modulo N (K 0-based: 0/2 and 1/2 are the
+two halves; one shard per machine, e.g. a SLURM array task) and sums them up in
+``<out>/<task>/summary_shard_K_of_N.json``, never summary.json. To merge shards, copy their ``--out`` folders into
+one and run the same command without --shard: it reuses every committed episode and writes summary.json.
 
 Re-running is safe: committed episodes are kept, failed seeds are kept as failed (``--retry-failed``
 runs them again), and partial or altered episodes (no commit record, size/hash mismatch) are deleted and
@@ -46,7 +51,7 @@ from tqdm import tqdm
 from sam2act_ms.data.episode import Episode, Keyframes
 from sam2act_ms.data.episode_file import episode_paths, episode_status, load_episode, write_episode, write_failure
 from sam2act_ms.data.mcap_episode import write_episode_mcap
-from sam2act_ms.utils.cli import InputError, check_output_dir, input_errors, make_parser
+from sam2act_ms.utils.cli import InputError, check_output_dir, input_errors, make_parser, shard_seeds, shard_spec
 from sam2act_ms.utils.io import write_json_atomic
 from tasks.recording.recorder import DemoRecorder
 from tasks.solvers.registry import check_task, get_demonstrator
@@ -95,6 +100,17 @@ class GenerateConfig:
     perturbation: tuple[str, ...] | None = None
     """Colosseum factor names applied to both the demo env and the camera env (None: unperturbed)."""
     retry_failed: bool = False
+    shard: tuple[int, int] | None = None
+    """(K, N): run only the seeds whose index from seed_start is K modulo N (``shard_seeds``); None: all."""
+
+    def seeds(self) -> range:
+        """The seeds this run generates and sums up: the requested range, or this shard's part of it."""
+        return shard_seeds(self.seed_start, self.episodes, self.shard)
+
+    def summary_path(self) -> Path:
+        """``<out>/<task>/summary.json``, or ``summary_shard_K_of_N.json`` for a shard (never the whole range's)."""
+        name = "summary.json" if self.shard is None else f"summary_shard_{self.shard[0]}_of_{self.shard[1]}.json"
+        return Path(self.out) / self.task / name
 
     def env_kwargs(self) -> dict[str, Any]:
         """gym.make keyword arguments shared by the demo env and the camera env."""
@@ -108,6 +124,8 @@ class GenerateConfig:
             raise ValueError(f"seed_start must be >= 0, got {self.seed_start}")
         if self.image_size is not None and self.image_size < 8:
             raise ValueError(f"image_size must be >= 8 pixels, got {self.image_size}")
+        if self.shard is not None and not 0 <= self.shard[0] < self.shard[1]:
+            raise ValueError(f"shard must be (K, N) with 0 <= K < N, got {self.shard}")
         end = self.seed_start + self.episodes
         if self.seed_start < TEST_SEED_START < end:
             raise ValueError(
@@ -238,7 +256,7 @@ def _plan(config: GenerateConfig, task_dir: Path) -> tuple[list[int], dict[str, 
     todo: list[int] = []
     counts = {"reused": 0, "regenerated_corrupt": 0, "regenerated_stale": 0, "retried_failed": 0}
     version = demonstrator_version(config.task, config.perturbation is not None)
-    for seed in range(config.seed_start, config.seed_start + config.episodes):
+    for seed in config.seeds():
         status, detail = episode_status(task_dir, seed)
         paths = episode_paths(task_dir, seed)
         if status in ("complete", "failed") and _recorded_version(paths, status) != version:
@@ -273,9 +291,11 @@ def _recorded_version(paths: dict[str, Path], status: str) -> str | None:
 
 
 def summarize(config: GenerateConfig, task_dir: Path) -> dict[str, Any]:
-    """Totals over the requested seed range, read back from the committed records on disk."""
+    """Totals over the seeds of the run (``config.seeds()``: the requested range, or its shard's part), read back
+    from the committed records on disk."""
     keyframes, steps, failures, variations = [], [], [], {}
-    for seed in range(config.seed_start, config.seed_start + config.episodes):
+    seeds = config.seeds()
+    for seed in seeds:
         status, detail = episode_status(task_dir, seed)
         if status == "complete":
             record = json.loads(episode_paths(task_dir, seed)["json"].read_text())
@@ -285,12 +305,12 @@ def summarize(config: GenerateConfig, task_dir: Path) -> dict[str, Any]:
             variations[str(variation)] = variations.get(str(variation), 0) + 1
         else:
             failures.append({"seed": seed, "status": status, "reason": detail})
-    return {
+    summary = {
         "task": config.task,
         "seed_start": config.seed_start,
-        "episodes_requested": config.episodes,
+        "episodes_requested": len(seeds),
         "episodes_succeeded": len(keyframes),
-        "success_rate": len(keyframes) / config.episodes,
+        "success_rate": len(keyframes) / len(seeds) if seeds else None,
         "keyframes_mean": float(np.mean(keyframes)) if keyframes else None,
         "keyframes_min": int(np.min(keyframes)) if keyframes else None,
         "keyframes_max": int(np.max(keyframes)) if keyframes else None,
@@ -298,10 +318,13 @@ def summarize(config: GenerateConfig, task_dir: Path) -> dict[str, Any]:
         "variations": variations,
         "failures": failures,
     }
+    if config.shard is not None:
+        summary["shard"] = {"index": config.shard[0], "count": config.shard[1], "episodes": config.episodes}
+    return summary
 
 
 def generate(config: GenerateConfig, generator: EpisodeGenerator | None = None) -> dict[str, Any]:
-    """Generate (or complete) the episodes of ``config``; writes and returns the summary.
+    """Generate (or complete) the episodes of ``config``; writes (``config.summary_path()``) and returns the summary.
 
     ``generator``: an EpisodeGenerator of the same config whose envs are already built, reused by
     single-process runs (``workers == 1``) that call ``generate`` more than once.
@@ -311,7 +334,7 @@ def generate(config: GenerateConfig, generator: EpisodeGenerator | None = None) 
     start = time.perf_counter()
     task_dir = Path(config.out) / config.task
     todo, counts = _plan(config, task_dir)
-    bar = tqdm(total=config.episodes, initial=config.episodes - len(todo), desc=config.task, unit="demo")
+    bar = tqdm(total=len(config.seeds()), initial=len(config.seeds()) - len(todo), desc=config.task, unit="demo")
     succeeded_now = 0
 
     def record(row: dict[str, Any]) -> None:
@@ -345,7 +368,7 @@ def generate(config: GenerateConfig, generator: EpisodeGenerator | None = None) 
         forced_variation=config.variation,
         perturbation=list(config.perturbation) if config.perturbation else None,
     )
-    write_json_atomic(task_dir / "summary.json", summary)
+    write_json_atomic(config.summary_path(), summary)
     return summary
 
 
@@ -358,6 +381,11 @@ def build_parser() -> argparse.ArgumentParser:
                         help=f"first seed (train: {TRAIN_SEED_START}, validation: {VALIDATION_SEED_START}, "
                              f"test: {TEST_SEED_START})")
     parser.add_argument("--workers", type=int, default=1, help="processes generating seeds in parallel")
+    parser.add_argument("--shard", type=shard_spec, default=None, metavar="K/N",
+                        help="generate only the seeds whose index from --seed-start is K modulo N (K 0-based, "
+                             "0 <= K < N; one shard per machine) and write summary_shard_K_of_N.json, not "
+                             "summary.json; copy the shards' --out folders together and rerun without --shard "
+                             "for the whole summary (default: every seed)")
     parser.add_argument("--mcap", action="store_true", help="also write one Foxglove MCAP per episode")
     parser.add_argument("--obs-every", type=int, default=DEFAULT_OBS_EVERY,
                         help="render every N-th state besides the keyframes")
@@ -388,10 +416,11 @@ def main(argv: list[str] | None = None) -> int:
             raise InputError(str(e)) from e
         check_output_dir(config.out, "--out")
     summary = generate(config)
+    rate = "–" if summary["success_rate"] is None else f"{summary['success_rate']:.2f}"  # None: a shard without seeds
     print(
         f"{config.task}: {summary['episodes_succeeded']}/{summary['episodes_requested']} succeeded "
-        f"(success_rate {summary['success_rate']:.2f}), keyframes_mean {summary['keyframes_mean']}, "
-        f"{summary['seconds']} s -> {Path(config.out) / config.task / 'summary.json'}"
+        f"(success_rate {rate}), keyframes_mean {summary['keyframes_mean']}, "
+        f"{summary['seconds']} s -> {config.summary_path()}"
     )
     return 0
 

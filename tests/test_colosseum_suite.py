@@ -35,6 +35,14 @@ NOT_IN_PAPER = {
     "ReachAndDrag-v1": (), "PlaceWineAtRackLocation-v1": ("mo_texture",), "InsertOntoSquarePeg-v1": ("mo_texture",),
     "StackCups-v1": ("ro_color", "ro_texture", "ro_size"),
     "TurnOvenOn-v1": ("ro_color", "mo_texture", "ro_texture", "ro_size"),
+    "GetIceFromFridge-v1": ("ro_texture",),
+    "EmptyDishwasher-v1": ("mo_texture",),
+    "SetupChess-v1": ("ro_texture", "ro_size"),
+    "PutMoneyInSafe-v1": ("ro_size",),
+    "ScoopWithSpatula-v1": (),
+    "MoveHanger-v1": ("mo_texture", "ro_texture", "mo_size", "ro_size"),
+    "WipeDesk-v1": ("ro_color", "ro_texture", "ro_size"),
+    "StraightenRope-v1": ("ro_color", "ro_texture", "mo_size", "ro_size"),
 }
 DEMO_SEED = 3  # among the seeds the demonstrators were tuned on (0..99); measurement uses 600000..600099
 

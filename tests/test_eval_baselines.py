@@ -9,9 +9,8 @@ from sam2act_ms.geometry import DEFAULT_BOUNDS
 
 
 def episode_actions(policy: RandomPosePolicy, seed: int, steps: int = 5) -> list[torch.Tensor]:
-    policy.episode_seed = seed
-    policy.reset()
-    return [torch.cat([t.float().flatten() for t in policy.predict({}, "")]) for _ in range(steps)]
+    policy.reset(seed)
+    return [torch.cat([t.float().flatten() for t in policy.predict_keyframe({}, "").action()]) for _ in range(steps)]
 
 
 def test_random_pose_episodes_repeat_per_seed_and_differ_between_seeds():
@@ -25,7 +24,9 @@ def test_random_poses_lie_in_the_table_layer_and_point_down():
     policy = RandomPosePolicy()
     policy.reset()
     for _ in range(200):
-        position, quaternion, gripper_open, ignore = policy.predict({}, "")
+        prediction = policy.predict_keyframe({}, "")
+        position, quaternion, gripper_open, ignore = prediction.action()
+        assert prediction.coarse_position.isnan().all()  # no coarse branch
         x, y, z = position[0].tolist()
         assert DEFAULT_BOUNDS.lo[0] <= x <= DEFAULT_BOUNDS.hi[0] and DEFAULT_BOUNDS.lo[1] <= y <= DEFAULT_BOUNDS.hi[1]
         assert 0.0 <= z <= TABLE_LAYER_HEIGHT

@@ -1,13 +1,25 @@
-"""The SAM2Act policy end to end: shapes on both configs, the memory hook, the ablations, overfitting, predict."""
+"""The SAM2Act policy end to end: shapes on both configs, the memory hook, the ablations, overfitting, predict; the
+evaluation protocol that SAM2Act, SAM2Act+ and the random baseline implement; no import circle in the models."""
 from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 import torch
 
+from eval.baselines import RandomPosePolicy
 from model_batches import PAPER_CONFIG, cpu_config, synthetic_batch
 from synthetic_scenes import tabletop_observation
 from sam2act_ms.models import build_policy, gripper_open_from_fingers, load_model_config, make_proprio
+from sam2act_ms.models.protocol import KeyframePolicy, KeyframePrediction
+from sam2act_ms.models.sam2act_plus import build_sam2act_plus, load_plus_config
 from sam2act_ms.models.upsampler import MultiResUpsampler, SingleConvexUpsampler
+
+REPO = Path(__file__).resolve().parents[1]
+MODELS = REPO / "sam2act_ms" / "models"
 
 ACTION_KEYS = {"position": ((3,), torch.float32), "quaternion": ((4,), torch.float32),
                "gripper_open": ((), torch.bool), "ignore_collision": ((), torch.bool)}
@@ -188,3 +200,94 @@ def test_proprio_features():
     assert torch.allclose(proprio[:, 3], torch.full((4,), -1.0))  # last keyframe of a 25-keyframe episode
     assert proprio[:, 1:3].max() <= 0.04
     assert torch.allclose(make_proprio(fingers, 100, cfg)[:, 3], proprio[:, 3])  # clamped
+
+
+def _observation(cameras: tuple[str, ...]) -> dict:
+    obs = tabletop_observation(batch=1, size=32, cameras=cameras)
+    obs["agent"] = {"qpos": torch.tensor([[0.0, 0.0, 0.0, -2.0, 0.0, 2.0, 0.8, 0.04, 0.04]])}
+    return obs
+
+
+def _prediction_vector(p: KeyframePrediction) -> torch.Tensor:
+    return torch.cat([p.position.flatten(), p.quaternion.flatten(), p.gripper_open.float(),
+                      p.ignore_collision.float()])
+
+
+def test_sam2act_sam2act_plus_and_the_random_baseline_are_keyframe_policies():
+    torch.manual_seed(0)
+    sam2act = build_policy(cpu_config()).eval()
+    plus = build_sam2act_plus(load_plus_config(REPO / "configs/model/sam2act_plus_cpu.yaml")).eval()
+    random_pose = RandomPosePolicy()
+    instruction = "open the drawer"
+    for network in (sam2act, plus.policy):
+        language = network.cfg.language
+        network.instructions.register(instruction, torch.randn(language.max_tokens, language.text_dim),
+                                      torch.arange(language.max_tokens) < 4)
+    assert plus.cfg.render.cameras == sam2act.cfg.render.cameras
+    obs = _observation(tuple(sam2act.cfg.render.cameras))
+    for policy, memory, coarse in ((sam2act, False, True), (plus, True, True), (random_pose, False, False)):
+        assert isinstance(policy, KeyframePolicy) and policy.has_memory is memory and policy.cfg is not None
+        policy.reset(3)
+        prediction = policy.predict_keyframe(obs, instruction)
+        assert isinstance(prediction, KeyframePrediction)
+        assert prediction.position.shape == (1, 3) and prediction.quaternion.shape == (1, 4)
+        assert prediction.gripper_open.shape == prediction.ignore_collision.shape == (1,)
+        assert prediction.gripper_open.dtype == prediction.ignore_collision.dtype == torch.bool
+        assert prediction.coarse_position.shape == (1, 3)
+        assert prediction.coarse_position.isfinite().all() == coarse  # NaN: no coarse branch
+    assert plus.cfg is plus.policy.cfg and plus.cfg.memory.num_maskmem > 0  # built from its SAM2Act+ config
+
+    # SAM2Act+: clear_memory empties the bank and keeps the keyframe step, reset(seed) empties both
+    assert not plus.bank.is_empty()
+    plus.clear_memory()
+    assert plus.bank.is_empty() and plus.policy.keyframe_index == 1
+    plus.predict_keyframe(obs, instruction)
+    plus.reset(4)
+    assert plus.bank.is_empty() and plus.policy.keyframe_index == 0
+
+    # the random baseline: reset(seed) keys the episode's draws
+    def first_two(seed: int) -> list[torch.Tensor]:
+        random_pose.reset(seed)
+        return [_prediction_vector(random_pose.predict_keyframe(obs, instruction)) for _ in range(2)]
+
+    assert all(torch.equal(a, b) for a, b in zip(first_two(3), first_two(3)))
+    assert not torch.equal(torch.stack(first_two(3)), torch.stack(first_two(4)))
+
+
+def _imported_models(path: Path) -> set[str]:
+    """The ``sam2act_ms.models`` modules that ``path`` imports anywhere (module level or inside a function)."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level == 1:
+                base = f"sam2act_ms.models.{base}" if base else "sam2act_ms.models"
+            if base == "sam2act_ms.models":
+                found |= {f"{base}.{alias.name}" for alias in node.names}
+            elif base.startswith("sam2act_ms.models."):
+                found.add(base)
+        elif isinstance(node, ast.Import):
+            found |= {a.name for a in node.names if a.name.startswith("sam2act_ms.models.")}
+    return {name for name in found if (MODELS / f"{name.rsplit('.', 1)[1]}.py").is_file()}
+
+
+def test_the_model_modules_import_each_other_without_a_circle():
+    graph = {f"sam2act_ms.models.{p.stem}": _imported_models(p) for p in MODELS.glob("*.py") if p.stem != "__init__"}
+    done: set[str] = set()
+
+    def visit(module: str, path: tuple[str, ...]) -> None:
+        assert module not in path, f"import circle: {' -> '.join(path[path.index(module):] + (module,))}"
+        if module not in done:
+            for imported in graph[module]:
+                visit(imported, path + (module,))
+            done.add(module)
+
+    for module in graph:
+        visit(module, ())
+
+
+@pytest.mark.parametrize("module", ["checkpoint", "policy", "sam2act_plus"])
+def test_each_model_module_imports_first_in_a_fresh_interpreter(module):
+    code = f"import sam2act_ms.models.{module}, sys; assert 'mani_skill' not in sys.modules"
+    run = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr

@@ -16,7 +16,7 @@ import eval.offline as offline
 import trainer.batch
 import trainer.stage1 as stage1
 from eval.open_loop import NO_DECISION, load_eval_episodes, offline_metrics, scalar_metrics
-from sam2act_ms.models.policy import KeyframePrediction
+from sam2act_ms.models.protocol import KeyframePrediction
 from sam2act_ms.models.checkpoint import load_checkpoint
 from trainer.config import DataConfig, OptimConfig, RunConfig
 
@@ -34,14 +34,25 @@ def as_variation(episode, j: int):
     return dataclasses.replace(episode, keyframes=kf, meta={**episode.meta, "variation": j})
 
 
-class Oracle:
+class Memoryless:
+    """The memory part of ``KeyframePolicy`` for a policy without one; no config."""
+
+    cfg = None
+    has_memory = False
+
+    def clear_memory(self) -> None:
+        pass
+
+
+class Oracle(Memoryless):
     """Predicts each step's label exactly (coarse and fine), episode after episode in the order evaluated."""
 
     def __init__(self, episodes):
         self.queue = list(episodes)
         self.resets = 0
 
-    def reset(self) -> None:
+    def reset(self, seed: int = 0) -> None:
+        assert self.queue == [] or seed == self.queue[0].seed  # each episode is reset with its own seed
         self.resets += 1
         self.episode = self.queue.pop(0) if self.queue else None
         self.k = 0
@@ -57,47 +68,46 @@ class Oracle:
 
 
 class RememberingOracle(Oracle):
-    """The Oracle with a memory bank: a memory decision made with an empty bank goes to the next variation's target
+    """The Oracle with a memory: a memory decision made with an empty memory goes to the next variation's target
     (the scene alone does not tell it), every other step is exact."""
 
-    class Bank:
-        def __init__(self):
-            self.entries = 0
-
-        def clear(self) -> None:
-            self.entries = 0
+    has_memory = True
 
     def __init__(self, episodes):
         super().__init__(episodes)
-        self.bank = self.Bank()
+        self.memories = 0
 
-    def reset(self) -> None:
-        super().reset()
-        self.bank.clear()
+    def reset(self, seed: int = 0) -> None:
+        super().reset(seed)
+        self.clear_memory()
+
+    def clear_memory(self) -> None:
+        self.memories = 0
 
     def predict_keyframe(self, obs, instruction):
         k = self.k
         prediction = super().predict_keyframe(obs, instruction)
-        if self.episode.keyframes.memory_decision[k] and self.bank.entries == 0:
+        if self.episode.keyframes.memory_decision[k] and self.memories == 0:
             anchors = np.asarray(self.episode.meta["variation_anchors"])
             v = int(self.episode.meta["variation"])
             shift = torch.tensor(anchors[(v + 1) % len(anchors)] - anchors[v], dtype=torch.float32)
             prediction = dataclasses.replace(prediction, position=prediction.position + shift)
-        self.bank.entries += 1
+        self.memories += 1
         return prediction
 
 
-class Constant:
-    """Always the same point and pose; only ``predict`` (no coarse point reported)."""
+class Constant(Memoryless):
+    """Always the same point and pose, and no coarse point (NaN)."""
 
     def __init__(self, point):
         self.point = torch.tensor([point], dtype=torch.float32)
 
-    def reset(self) -> None:
+    def reset(self, seed: int = 0) -> None:
         pass
 
-    def predict(self, obs, instruction):
-        return self.point, torch.tensor([[0.0, 1.0, 0.0, 0.0]]), torch.tensor([True]), torch.tensor([False])
+    def predict_keyframe(self, obs, instruction):
+        return KeyframePrediction(self.point, torch.tensor([[0.0, 1.0, 0.0, 0.0]]), torch.tensor([True]),
+                                  torch.tensor([False]), torch.full((1, 3), float("nan")))
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -151,7 +161,7 @@ def test_a_constant_prediction_decides_at_chance_over_balanced_variations(episod
         v = len(next(e for e in balanced if e.trajectory.env_id == task).meta["variation_anchors"])
         assert m["count"] > 0 and m["count"] % v == 0
         assert m["accuracy"] == pytest.approx(1 / v, abs=1e-4) and m["chance"] == pytest.approx(1 / v, abs=1e-4)
-        assert r["overall"]["coarse_cm"] is None  # a policy without predict_keyframe reports no coarse point
+        assert r["overall"]["coarse_cm"] is None  # a policy without a coarse point reports no coarse_cm
         assert r["overall"]["fine_cm"]["median"] > 1.0
 
 

@@ -1,10 +1,14 @@
-"""Stage-1 / stage-2 trainers on real MemoryBench demos with the CPU-scale network: learning, exact resume,
-graceful stop, two-process DDP, stage-2 freezing, and clear errors."""
+"""Stage-1 / stage-2 trainers on real MemoryBench demos with the CPU-scale network: learning, exact resume (also
+past damaged checkpoints), graceful stop, two-process DDP, stage-2 freezing, and clear errors."""
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
+import logging
 import os
+import random
+import re
 import shutil
 import signal
 import socket
@@ -19,6 +23,8 @@ from sam2act_ms.data.replay_buffers import KeyframeReplay
 import trainer.stage1 as stage1
 import trainer.stage2 as stage2
 from sam2act_ms.models.checkpoint import load_checkpoint
+from sam2act_ms.utils.cli import InputError
+from trainer.checkpoint import read_intact
 from trainer.config import AugmentConfig, DataConfig, OptimConfig, RunConfig, load_train_config
 
 REPO = Path(__file__).resolve().parents[1]
@@ -270,3 +276,94 @@ def test_an_ignored_sigint_stays_ignored_and_sigterm_still_stops():
         assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+def damage(path: Path, how: str) -> None:
+    """Damage the checkpoint at ``path`` in place: ``truncated`` (its first half), ``empty`` (zero bytes),
+    ``random`` (as many random bytes), ``flipped`` (one byte of its middle inverted) or ``missing keys`` (an
+    intact weights-only checkpoint without the optimizer state)."""
+    data = path.read_bytes()
+    if how == "truncated":
+        path.write_bytes(data[: len(data) // 2])
+    elif how == "empty":
+        path.write_bytes(b"")
+    elif how == "random":
+        path.write_bytes(random.Random(path.name).randbytes(len(data)))
+    elif how == "flipped":
+        middle = len(data) // 2
+        path.write_bytes(data[:middle] + bytes([data[middle] ^ 0xFF]) + data[middle + 1:])
+    elif how == "missing keys":
+        state = load_checkpoint(path)
+        del state["optimizer"]
+        torch.save(state, path)
+    else:
+        raise ValueError(how)
+
+
+def file_states(root: Path) -> dict[str, tuple[str, int]]:
+    """Every file under ``root`` -> (its sha256, its mtime in ns)."""
+    return {str(p.relative_to(root)): (hashlib.sha256(p.read_bytes()).hexdigest(), p.stat().st_mtime_ns)
+            for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+@pytest.mark.parametrize("how", ["truncated", "empty", "random", "flipped", "missing keys"])
+def test_a_damaged_checkpoint_is_not_intact(straight_run, tmp_path, how):
+    straight, _ = straight_run
+    path = tmp_path / "last.pt"
+    shutil.copyfile(straight / "checkpoints/last.pt", path)
+    assert read_intact(path)["step"] == 4
+    damage(path, how)
+    with pytest.raises(InputError, match="last.pt (is not a complete checkpoint archive|is damaged: its record .* "
+                                         "fails its CRC-32 check|lacks what a resume needs \\(missing "
+                                         "\\['optimizer'\\]\\))"):
+        read_intact(path)
+
+
+def test_a_truncated_last_pt_resumes_from_the_newest_intact_step_file(straight_run, memorybench_demos, tmp_path,
+                                                                     monkeypatch, interactive_sigint, caplog):
+    straight, _ = straight_run
+    real_batch = trainer.batch.model_batch
+    monkeypatch.setattr(stage1, "model_batch", on_call(3, ctrl_c, real_batch))  # stopped after step 3
+    run_dir = tmp_path / "damaged"
+    assert stage1.train(stage1_config(memorybench_demos, run_dir, 4))["steps"] == 3
+    monkeypatch.setattr(stage1, "model_batch", real_batch)
+    checkpoints = run_dir / "checkpoints"
+    assert sorted(p.name for p in checkpoints.iterdir()) == ["last.pt", "step_0000002.pt"]  # last.pt at step 3
+    damage(checkpoints / "last.pt", "truncated")
+    with caplog.at_level(logging.WARNING, logger="trainer.checkpoint"):
+        summary = stage1.train(stage1_config(memorybench_demos, run_dir, 4))
+    assert summary["resumed_from"] == 2 and summary["steps"] == 4
+    [line] = [r.getMessage() for r in caplog.records if r.name == "trainer.checkpoint"]
+    assert line.startswith(f"{checkpoints}/last.pt is not a complete checkpoint archive ("), line
+    assert line.endswith(f"; resuming from {checkpoints}/step_0000002.pt (step 2), copied onto last.pt"), line
+    assert_same_weights(weights(run_dir), weights(straight))  # steps 3 and 4 redone: bit-identical
+    assert metrics(run_dir) == metrics(straight)
+
+    caplog.clear()  # the run is done; a damaged last.pt is then restored from the step file of its last step
+    damage(checkpoints / "last.pt", "flipped")  # it loads, but one weight is not what was saved
+    with caplog.at_level(logging.WARNING, logger="trainer.checkpoint"):
+        assert stage1.train(stage1_config(memorybench_demos, run_dir, 4))["resumed_from"] == 2  # its summary
+    [line] = [r.getMessage() for r in caplog.records if r.name == "trainer.checkpoint"]
+    assert re.search("last.pt is damaged: its record .* fails its CRC-32 check; resuming from .*step_0000004.pt "
+                     "\\(step 4\\)", line), line
+    assert (checkpoints / "last.pt").read_bytes() == (checkpoints / "step_0000004.pt").read_bytes()
+    assert_same_weights(weights(run_dir), weights(straight))
+
+
+def test_a_run_whose_checkpoints_are_all_damaged_is_refused_in_one_line_and_left_alone(straight_run, tmp_path,
+                                                                                      capsys):
+    straight, _ = straight_run
+    run_dir = tmp_path / "all_damaged"
+    shutil.copytree(straight, run_dir)
+    for name, how in (("last.pt", "truncated"), ("step_0000004.pt", "empty"), ("step_0000002.pt", "random")):
+        damage(run_dir / "checkpoints" / name, how)
+    before = file_states(run_dir)
+    with pytest.raises(SystemExit) as exit_info:
+        stage1.main(["--config", str(run_dir / "config.yaml"), f"run.dir={run_dir}"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exit_info.value.code == 2 and len(err) == 1, err
+    assert err[0].startswith(f"python -m trainer.stage1: error: cannot resume run.dir='{run_dir}': no intact "
+                             "checkpoint"), err
+    assert all(f"checkpoints/{name}" in err[0] for name in ("last.pt", "step_0000004.pt", "step_0000002.pt")), err
+    assert f"delete {run_dir} to start over, or pass another run.dir" in err[0], err
+    assert file_states(run_dir) == before  # nothing deleted, rewritten or added

@@ -1,11 +1,15 @@
 """Writing checkpoints and resuming from them: model, optimizer, schedule and every rank's RNG, written atomically
-by rank 0; a resumed run is bit-identical to an uninterrupted one. Reading a checkpoint back as a policy is the
-policies' own job (``sam2act_ms.models.checkpoint``)."""
+by rank 0; a resumed run is bit-identical to an uninterrupted one. A damaged ``last.pt`` (truncated, zeroed,
+overwritten: see :func:`read_intact`) is never trained on: the run resumes from the newest intact ``step_<n>.pt``
+and says so, or, when none is intact, is refused, its files left as they are. Reading a checkpoint back as a policy
+is the policies' own job (``sam2act_ms.models.checkpoint``)."""
 from __future__ import annotations
 
 import logging
+import re
 import shutil
 import time
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +19,7 @@ from torch.optim.lr_scheduler import LRScheduler
 
 from sam2act_ms.data.replay import demonstrator_versions
 from sam2act_ms.models.checkpoint import load_checkpoint
-from sam2act_ms.utils.cli import InputError
+from sam2act_ms.utils.cli import InputError, one_line
 from sam2act_ms.utils.config import to_dict
 from sam2act_ms.utils.io import atomic_path
 from sam2act_ms.utils.provenance import code_state
@@ -27,11 +31,60 @@ log = logging.getLogger(__name__)
 
 CHECKPOINT_DIR = "checkpoints"
 LAST = "last.pt"
+RESUME_KEYS = ("stage", "step", "config", "model", "optimizer", "scheduler", "rng")  # what resume() reads
+_STEP_FILE = re.compile(r"step_(\d+)\.pt")
 
 
 def checkpoint_path(run_dir: str | Path, step: int | None = None) -> Path:
     name = LAST if step is None else f"step_{step:07d}.pt"
     return Path(run_dir) / CHECKPOINT_DIR / name
+
+
+def step_checkpoints(run_dir: str | Path) -> list[Path]:
+    """The run's ``step_<n>.pt`` files, the newest (highest ``n``) first (an unfinished atomic write,
+    ``.step_<n>.pt.*.tmp``, is not one)."""
+    found = [(int(m[1]), p) for p in (Path(run_dir) / CHECKPOINT_DIR).glob("step_*.pt")
+             if (m := _STEP_FILE.fullmatch(p.name))]
+    return [p for _, p in sorted(found, reverse=True)]
+
+
+def read_intact(path: str | Path) -> dict:
+    """The checkpoint record at ``path`` if it is intact, else :class:`InputError` saying what is wrong.
+
+    Intact: a complete zip archive (what ``torch.save`` writes) whose every record matches its CRC-32 —
+    ``torch.load`` does not check them, so a flipped byte inside a tensor would otherwise load as a different
+    weight — that the weights-only loader reads as a training checkpoint holding every key of ``RESUME_KEYS``."""
+    path = Path(path)
+    try:
+        with zipfile.ZipFile(path) as archive:
+            bad = archive.testzip()
+    except Exception as e:  # noqa: BLE001 - a damaged archive raises several types (BadZipFile, EOFError, ...)
+        raise InputError(f"{path} is not a complete checkpoint archive ({one_line(e)})") from e
+    if bad is not None:
+        raise InputError(f"{path} is damaged: its record {bad} fails its CRC-32 check")
+    state = load_checkpoint(path)
+    missing = sorted(set(RESUME_KEYS) - set(state))
+    if missing:
+        raise InputError(f"{path} lacks what a resume needs (missing {missing})")
+    return state
+
+
+def _resume_point(run_dir: str | Path) -> tuple[Path, dict, list[str]] | None:
+    """The checkpoint to resume ``run_dir`` from: ``last.pt``, else the newest intact ``step_<n>.pt`` -> (its path,
+    its record, why each newer one was passed over), or None when the run has no checkpoint file at all;
+    :class:`InputError` (naming every file and how to go on) when none is intact."""
+    last = checkpoint_path(run_dir)
+    candidates = ([last] if last.exists() else []) + step_checkpoints(run_dir)
+    if not candidates:
+        return None
+    passed_over = [] if last.exists() else [f"{last} is missing"]
+    for path in candidates:
+        try:
+            return path, read_intact(path), passed_over
+        except InputError as e:
+            passed_over.append(one_line(e))
+    raise InputError(f"cannot resume run.dir={str(run_dir)!r}: no intact checkpoint ({'; '.join(passed_over)}); "
+                     f"nothing was changed: delete {run_dir} to start over, or pass another run.dir")
 
 
 def replay_info(replay) -> dict:
@@ -63,10 +116,10 @@ def save_checkpoint(stage: str, step: int, config: Any, model_config: Any, model
                     optimizer: torch.optim.Optimizer, scheduler: LRScheduler,
                     generators: dict[str, torch.Generator], replay, ctx: Dist, train_seconds: float) -> None:
     """Called on every rank (it gathers every rank's RNG); rank 0 atomically writes ``last.pt`` and, every
-    ``run.checkpoint_every`` steps, a ``step_<n>.pt`` copy: everything a resume needs, what the evaluator must
-    reproduce (cameras, image size, tasks, instructions), the code it was trained with (``code``: commit, dirty),
-    and ``train_seconds``, the wall time of the steps so far over every run that led here (a resumed run's summary
-    reports the whole)."""
+    ``run.checkpoint_every`` steps, ``step_<n>.pt`` (before it, with the same bytes): everything a resume needs,
+    what the evaluator must reproduce (cameras, image size, tasks, instructions), the code it was trained with
+    (``code``: commit, dirty), and ``train_seconds``, the wall time of the steps so far over every run that led here
+    (a resumed run's summary reports the whole)."""
     rng = all_ranks(capture_rng(generators), ctx)
     if not ctx.is_main:
         return
@@ -78,22 +131,31 @@ def save_checkpoint(stage: str, step: int, config: Any, model_config: Any, model
         "rng": rng, "saved_at": time.time(), "train_seconds": train_seconds, "code": code_state(),
     }
     last = checkpoint_path(run_dir)
-    with atomic_path(last) as tmp:
+    # The step file first, then last.pt as a copy of it (the same bytes): killed in between, the run resumes from
+    # the previous last.pt (or, without one, from this step file) and writes both again: no step_<n>.pt is lost.
+    first = checkpoint_path(run_dir, step) if step % config.run.checkpoint_every == 0 else last
+    with atomic_path(first) as tmp:
         torch.save(state, tmp)
-    if step % config.run.checkpoint_every == 0:  # the same bytes: copy instead of serializing a second time
-        with atomic_path(checkpoint_path(run_dir, step)) as tmp:
-            shutil.copyfile(last, tmp)
+    if first != last:
+        with atomic_path(last) as tmp:
+            shutil.copyfile(first, tmp)
 
 
 def resume(stage: str, config: Any, model: nn.Module, optimizer: torch.optim.Optimizer, scheduler: LRScheduler,
            generators: dict[str, torch.Generator], replay, ctx: Dist) -> tuple[int, float]:
     """Load ``<run.dir>/checkpoints/last.pt`` when there is one (checked against this run's config and demos) ->
-    the step to start from and the wall seconds the steps before it took ((0, 0.0) without one)."""
+    the step to start from and the wall seconds the steps before it took ((0, 0.0) without any checkpoint).
+
+    A missing or damaged ``last.pt`` (:func:`read_intact`) is passed over for the newest intact ``step_<n>.pt``:
+    a warning names the damaged files and the one resumed from, and rank 0 copies that one onto ``last.pt``
+    (atomically; the next save would replace it anyway, and a run with no step left would keep a damaged
+    ``last.pt`` for good). With no intact checkpoint the run is refused (:class:`InputError`) and nothing is
+    written."""
     run = config.run
-    path = checkpoint_path(run.dir)
-    if not path.exists():
+    found = _resume_point(run.dir)
+    if found is None:
         return 0, 0.0
-    state = load_checkpoint(path)
+    path, state, passed_over = found
     if state["stage"] != stage:
         raise InputError(f"{path} is a {state['stage']} checkpoint; run.dir={run.dir!r} cannot resume {stage}")
     diffs = compare_configs(state["config"], config)
@@ -116,5 +178,10 @@ def resume(stage: str, config: Any, model: nn.Module, optimizer: torch.optim.Opt
         for name, g in rank_generators(run.seed, ctx.rank, state["step"]).items():
             generators[name].set_state(g.get_state())
         torch.manual_seed(run.seed + ctx.rank + 104_729 * state["step"])
+    if passed_over and ctx.is_main:
+        log.warning("%s; resuming from %s (step %d), copied onto %s", "; ".join(passed_over), path, state["step"],
+                    LAST)
+        with atomic_path(checkpoint_path(run.dir)) as tmp:
+            shutil.copyfile(path, tmp)
     log.info("resuming %s at step %d", run.dir, state["step"])
     return state["step"], float(state.get("train_seconds", 0.0))

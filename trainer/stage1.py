@@ -3,8 +3,9 @@
     python -m trainer.stage1 --config configs/train/stage1_cpu.yaml [key=value ...]
     torchrun --nproc_per_node=8 -m trainer.stage1 --config configs/train/stage1.yaml
 
-Resumes from <run.dir>/checkpoints/last.pt when it exists (same config; run.steps may grow). Ctrl-C finishes the
-step, checkpoints and stops. Writes <run.dir>/{config.yaml, metrics.jsonl, summary.json, tensorboard/}.
+Resumes from <run.dir>/checkpoints/last.pt when it exists (same config; run.steps may grow), or from the newest
+intact step_<n>.pt when last.pt is damaged. Ctrl-C finishes the step, checkpoints and stops. Writes
+<run.dir>/{config.yaml, metrics.jsonl, summary.json, tensorboard/}.
 """
 from __future__ import annotations
 

@@ -12,15 +12,23 @@ COLOSSEUM_TASKS: tuple[str, ...] = (
     "BasketballInHoop-v1",
     "CloseBox-v1",
     "CloseLaptopLid-v1",
+    "EmptyDishwasher-v1",
+    "GetIceFromFridge-v1",
     "Hockey-v1",
     "MeatOnGrill-v1",
+    "MoveHanger-v1",
+    "WipeDesk-v1",
     "OpenDrawer-v1",
     "SlideBlockToColorTarget-v1",
     "ReachAndDrag-v1",
+    "PutMoneyInSafe-v1",
     "PlaceWineAtRackLocation-v1",
     "InsertOntoSquarePeg-v1",
     "StackCups-v1",
     "TurnOvenOn-v1",
+    "StraightenRope-v1",
+    "SetupChess-v1",
+    "ScoopWithSpatula-v1",
 )
 """The Colosseum suite, ``tasks.colosseum``, in the order of the SAM2Act paper's table "Full Results of SAM2Act for
 Various Perturbations on The Colosseum"."""

@@ -6,14 +6,15 @@ from .heads import ActionHeads, ActionLogits
 from .language import InstructionEmbeddings, build_text_encoder
 from .mvt import BranchFeatures, MVTBranch
 from .inputs import augment_scene, gripper_open_from_fingers, make_proprio, model_inputs
-from .policy import (CoarseOutput, KeyframePrediction, SAM2ActPolicy, Scene, build_policy, heatmap_cross_entropy,
-                     parameter_counts)
+from .policy import CoarseOutput, SAM2ActPolicy, Scene, build_policy, heatmap_cross_entropy, parameter_counts
+from .protocol import KeyframePolicy, KeyframePrediction
 from .sam2_encoder import HIERA_PRESETS, LoRAQKV, SAM2Encoder, build_encoder, load_sam2_checkpoint
 
 __all__ = [
     "SAM2ActConfig", "RenderConfig", "EncoderConfig", "MVTConfig", "UpsamplerConfig", "HeadsConfig", "LanguageConfig",
     "ProprioConfig", "LossConfig", "load_model_config", "model_config_from_dict",
-    "SAM2ActPolicy", "build_policy", "CoarseOutput", "KeyframePrediction", "Scene", "BranchFeatures", "MVTBranch",
+    "SAM2ActPolicy", "build_policy", "CoarseOutput", "KeyframePolicy", "KeyframePrediction", "Scene", "BranchFeatures",
+    "MVTBranch",
     "ActionHeads", "ActionLogits", "heatmap_cross_entropy", "make_proprio", "gripper_open_from_fingers", "parameter_counts",
     "model_inputs", "augment_scene",
     "SAM2Encoder", "LoRAQKV", "HIERA_PRESETS", "build_encoder", "load_sam2_checkpoint",

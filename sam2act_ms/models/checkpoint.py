@@ -1,5 +1,6 @@
 """Reading the trainer's checkpoints and published weights: ``load_checkpoint`` (the raw record) and
-``load_policy`` (a stage-1 record as SAM2Act, a stage-2 one as SAM2Act+, ready to act).
+``load_policy`` (a stage-1 record as SAM2Act, a stage-2 one as SAM2Act+, ready to act: the one way to load a policy
+from a file).
 
 A checkpoint is a ``torch.save`` dict: ``stage`` (``stage1`` | ``stage2``), ``step``, ``model_config`` (the network's
 config as a dict), ``model`` (its state dict), ``data`` (what its observations must look like: cameras, image
@@ -18,16 +19,14 @@ import pickle
 import re
 import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import torch
 
-from sam2act_ms.models.published import is_safetensors, read_published
 from sam2act_ms.utils.cli import InputError, MissingInputError
 
-if TYPE_CHECKING:
-    from sam2act_ms.models.policy import SAM2ActPolicy
-    from sam2act_ms.models.sam2act_plus import SAM2ActPlus
+from .policy import SAM2ActPolicy
+from .published import is_safetensors, read_published
+from .sam2act_plus import SAM2ActPlus
 
 STAGES = ("stage1", "stage2")
 _REFUSED = re.compile(r"GLOBAL (\S+)|WeightsUnpickler error:\s*(.+)")  # what torch names
@@ -73,12 +72,9 @@ def checkpoint_info(state: dict) -> dict:
     return info
 
 
-def load_policy(path: str | Path, device: str | torch.device = "cpu") -> tuple["SAM2ActPolicy | SAM2ActPlus", dict]:
-    """A stage-1 (SAM2Act) or stage-2 (SAM2Act+) checkpoint or published weights -> the policy in eval mode on
-    ``device`` and :func:`checkpoint_info`."""
-    from sam2act_ms.models.policy import SAM2ActPolicy
-    from sam2act_ms.models.sam2act_plus import SAM2ActPlus
-
+def load_policy(path: str | Path, device: str | torch.device = "cpu") -> tuple[SAM2ActPolicy | SAM2ActPlus, dict]:
+    """A stage-1 (SAM2Act) or stage-2 (SAM2Act+) checkpoint or published weights -> the policy (a
+    ``protocol.KeyframePolicy``) in eval mode on ``device`` and :func:`checkpoint_info`."""
     state = load_checkpoint(path)
     cls = SAM2ActPolicy if state["stage"] == "stage1" else SAM2ActPlus
     return cls.from_state(state, path).to(device).eval(), checkpoint_info(state)

@@ -36,13 +36,14 @@ from sam2act_ms.geometry import (CubeNormalizer, HeatmapTo3D, OrthoRenderer, Sce
                                  gaussian_heatmaps, project_to_views, zoom_in, zoom_out)
 from sam2act_ms.geometry.rotation import bins_to_quaternion, quaternion_to_bins
 
+from sam2act_ms.data.episode import map_nested
 from sam2act_ms.utils.cli import InputError
 
-from .checkpoint import load_checkpoint
 from .config import SAM2ActConfig, model_config_from_dict
 from .inputs import model_inputs
 from .language import InstructionEmbeddings
 from .mvt import BranchFeatures, MVTBranch
+from .protocol import KeyframePrediction
 from .sam2_encoder import SAM2Encoder, build_encoder
 
 log = logging.getLogger(__name__)
@@ -73,27 +74,6 @@ class CoarseOutput:
         return self.locator(self.heatmap_logits.detach())
 
 
-@dataclass
-class KeyframePrediction:
-    """One keyframe step of the policy (``predict_keyframe``), world frame, B samples."""
-
-    position: Tensor  # (B, 3) the fine branch's point: the action
-    quaternion: Tensor  # (B, 4) wxyz
-    gripper_open: Tensor  # (B,) bool
-    ignore_collision: Tensor  # (B,) bool
-    coarse_position: Tensor  # (B, 3) the coarse branch's point, around which the fine views were rendered
-
-    @classmethod
-    def from_output(cls, out: Mapping[str, Tensor]) -> "KeyframePrediction":
-        """From the dict ``SAM2ActPolicy.forward(..., use_targets=False)`` returns."""
-        return cls(out["position"], out["quaternion"], out["gripper_open"], out["ignore_collision"],
-                   out["coarse_position"])
-
-    def action(self) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-        """-> (position, quaternion, gripper_open, ignore_collision): what ``predict`` returns."""
-        return self.position, self.quaternion, self.gripper_open, self.ignore_collision
-
-
 def heatmap_cross_entropy(logits: Tensor, target: Tensor) -> Tensor:
     """Soft-target cross-entropy over the pixels of each view, minus the target's entropy; mean over views and batch.
 
@@ -119,25 +99,21 @@ def eval_mode(module: nn.Module) -> Iterator[None]:
 
 
 class KeyframeActor:
-    """What acting needs of a policy: ``predict_keyframe`` (one keyframe step) and ``reset`` (a new episode)."""
+    """``predict``, the tuple form of ``predict_keyframe`` (``protocol.KeyframePolicy``), for scripts and tests."""
 
     @torch.no_grad()
     def predict(self, obs: Mapping[str, Any], instruction: str) -> tuple[Tensor, Tensor, Tensor, Tensor]:
         """ManiSkill rgb+depth observation (batched) + instruction -> the next keyframe action, world frame:
-        position_xyz (B, 3), quaternion (B, 4) wxyz, gripper_open (B,) bool, ignore_collision (B,) bool.
-
-        Each call is one keyframe step of the current episode (the time feature counts the calls since
-        ``reset()``; SAM2Act+ also keeps the step's memory)."""
+        position_xyz (B, 3), quaternion (B, 4) wxyz, gripper_open (B,) bool, ignore_collision (B,) bool: one
+        keyframe step, as ``predict_keyframe``."""
         return self.predict_keyframe(obs, instruction).action()
-
-    @classmethod
-    def from_checkpoint(cls, path: str | Path, device: str | torch.device = "cpu"):
-        """The network a training run saved (``trainer.stage1`` / ``stage2``'s ``checkpoints/*.pt``; each class
-        loads its own stage, ``from_state``), in eval mode on ``device``."""
-        return cls.from_state(load_checkpoint(path), path).to(device).eval()
 
 
 class SAM2ActPolicy(KeyframeActor, nn.Module):
+    """SAM2Act (module docstring); a ``protocol.KeyframePolicy`` without memory."""
+
+    has_memory = False
+
     def __init__(self, cfg: SAM2ActConfig):
         super().__init__()
         cfg.validate()
@@ -285,16 +261,20 @@ class SAM2ActPolicy(KeyframeActor, nn.Module):
         return total, metrics
 
     # ----------------------------------------------------------------------------------------------- acting
-    def reset(self) -> None:
-        """Start of an episode: the time feature restarts at keyframe 0."""
+    def reset(self, seed: int = 0) -> None:
+        """Start of an episode (``seed`` is not used: the policy is deterministic): the time feature restarts at
+        keyframe 0."""
         self.keyframe_index = 0
+
+    def clear_memory(self) -> None:
+        """Nothing: SAM2Act keeps no memory."""
 
     @torch.no_grad()
     def predict_keyframe(self, obs: Mapping[str, Any], instruction: str,
                          coarse_step: Callable[[dict[str, Tensor]], CoarseOutput] | None = None
                          ) -> KeyframePrediction:
-        """``predict`` with the coarse branch's point too (one keyframe step). ``coarse_step(batch)``: the coarse
-        branch to act with (SAM2Act+ passes its memory-conditioned step); by default the policy's own."""
+        """One keyframe step (``protocol.KeyframePolicy``). ``coarse_step(batch)``: the coarse branch to act with
+        (SAM2Act+ passes its memory-conditioned step); by default the policy's own."""
         batch = self.batch_from_obs(obs, instruction, next(self.parameters()).device)
         with eval_mode(self):
             out = self(batch, use_targets=False, coarse=None if coarse_step is None else coarse_step(batch))
@@ -305,14 +285,16 @@ class SAM2ActPolicy(KeyframeActor, nn.Module):
     def from_state(cls, state: dict, path: str | Path = "checkpoint") -> "SAM2ActPolicy":
         if state["stage"] != "stage1":
             raise InputError(f"{path} is a {state['stage']} checkpoint; SAM2ActPolicy loads stage1 ones "
-                             "(SAM2ActPlus.from_checkpoint loads stage2)")
+                             "(SAM2ActPlus does; checkpoint.load_policy loads either)")
         policy = build_policy(model_config_from_dict(state["model_config"]))
         policy.load_state_dict(state["model"])
         return policy
 
     def batch_from_obs(self, obs: Mapping[str, Any], instruction: str, device: torch.device) -> TensorDict:
         """The model-input part of a batch from a ManiSkill observation at the current keyframe index
-        (``inputs.model_inputs``, as training builds it from the replay)."""
+        (``inputs.model_inputs``, as training builds it from the replay), the observation moved to ``device`` first
+        (the point cloud is fused there)."""
+        obs = map_nested(dict(obs), lambda x: torch.as_tensor(x, device=device))
         return model_inputs(obs, self.keyframe_index, [instruction], self.cfg, self.instructions).to(device)
 
 

@@ -33,7 +33,8 @@ from sam2act_ms.utils.config import apply_overrides, from_dict, load_yaml
 from .config import SAM2ActConfig
 from .memory import CoarseMemory, MemoryConfig
 from .mvt import NUM_VIEWS
-from .policy import CoarseOutput, KeyframeActor, KeyframePrediction, SAM2ActPolicy, build_policy, eval_mode
+from .policy import CoarseOutput, KeyframeActor, SAM2ActPolicy, build_policy, eval_mode
+from .protocol import KeyframePrediction
 
 
 @dataclass
@@ -64,7 +65,10 @@ def plus_config_from_dict(data: dict[str, Any]) -> SAM2ActPlusConfig:
 
 
 class SAM2ActPlus(KeyframeActor, nn.Module):
-    """``policy`` (a SAM2Act network, usually stage-1 trained) + coarse-branch memory. Module docstring: the steps."""
+    """``policy`` (a SAM2Act network, usually stage-1 trained) + coarse-branch memory. Module docstring: the steps;
+    a ``protocol.KeyframePolicy`` with memory."""
+
+    has_memory = True
 
     def __init__(self, policy: SAM2ActPolicy, cfg: MemoryConfig):
         super().__init__()
@@ -85,10 +89,19 @@ class SAM2ActPlus(KeyframeActor, nn.Module):
         self.bank.push(self.memory.encode(out.feats.tokens, out.heatmap_logits))
         return out
 
-    def reset(self) -> None:
-        """Start of an episode: empty memory bank, time feature back to keyframe 0."""
+    @property
+    def cfg(self) -> SAM2ActConfig:
+        """The wrapped network's config (a ``SAM2ActPlusConfig`` when built by ``build_sam2act_plus``)."""
+        return self.policy.cfg
+
+    def reset(self, seed: int = 0) -> None:
+        """Start of an episode (``seed`` is not used): empty memory bank, time feature back to keyframe 0."""
         self.bank.clear()
-        self.policy.reset()
+        self.policy.reset(seed)
+
+    def clear_memory(self) -> None:
+        """Empty the memory bank; the time feature stays."""
+        self.bank.clear()
 
     # ----------------------------------------------------------------------------------------------- stage 2
     def freeze_for_stage2(self) -> None:
@@ -140,7 +153,7 @@ class SAM2ActPlus(KeyframeActor, nn.Module):
     def from_state(cls, state: dict, path: str | Path = "checkpoint") -> "SAM2ActPlus":
         if state["stage"] != "stage2":
             raise InputError(f"{path} is a {state['stage']} checkpoint; SAM2ActPlus loads stage2 ones "
-                             "(SAM2ActPolicy.from_checkpoint loads stage1)")
+                             "(SAM2ActPolicy does; checkpoint.load_policy loads either)")
         plus = build_sam2act_plus(plus_config_from_dict(state["model_config"]))
         plus.load_state_dict(state["model"])
         return plus

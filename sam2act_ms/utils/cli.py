@@ -81,6 +81,33 @@ non_negative_int = _int_at_least(0)
 """argparse ``type=``: an integer >= 0."""
 
 
+SHARD_FORM = "K/N with 0 <= K < N (K the 0-based shard index, N the number of shards), e.g. 0/4"
+
+
+def shard_spec(text: str) -> tuple[int, int]:
+    """argparse ``type=``: ``"K/N"`` -> ``(K, N)``, shard K of N, 0-based (``"0/2"`` and ``"1/2"`` are the two
+    halves; the tasks of a SLURM array ``--array=0-7`` pass ``$SLURM_ARRAY_TASK_ID/8``)."""
+    index, slash, count = text.partition("/")
+    try:
+        k, n = int(index), int(count)
+    except ValueError:
+        k, n = -1, 0
+    if not slash or not 0 <= k < n:
+        raise argparse.ArgumentTypeError(f"expected {SHARD_FORM}, got {text!r}")
+    return k, n
+
+
+shard_spec.__name__ = "K/N"
+
+
+def shard_seeds(seed_start: int, count: int, shard: tuple[int, int] | None) -> range:
+    """The seeds of shard ``(K, N)`` of ``seed_start .. seed_start + count - 1``: those whose index from
+    ``seed_start`` is K modulo N (``shard`` None: all of them). The N shards together are the whole range, each
+    seed in exactly one."""
+    k, n = shard or (0, 1)
+    return range(seed_start + k, seed_start + count, n)
+
+
 def check_output_dir(path: str | Path, what: str) -> None:
     """Raise :class:`InputError` unless ``path`` is, or can be created as, a folder: neither it nor the nearest
     of its parents that exists is a regular file."""

@@ -1,0 +1,26 @@
+# Colosseum perturbations of WipeDesk-v1 (fields: tasks/perturbations/config.py). Applicability follows the
+# SAM2Act paper's appendix table for The Colosseum; friction and mass apply to free rigid manipulated objects.
+task: WipeDesk-v1
+manipulated:              # MO: the sponge
+  objects: [sponge]
+  size: [0.75, 1.25]      # The Colosseum: sponge 0.75-1.25
+object_mass: [0.05, 0.5]  # kg (The Colosseum: sponge 1-5; scaled down to what the Panda's grip holds)
+object_friction: [0.75, 1.0]
+light_color: [0.0, 0.5]
+table_color: [0.25, 1.0]
+camera_pose:
+  cameras: [front, left_shoulder, right_shoulder]
+  position: 0.10
+  euler: 0.05
+distractor:
+  per_area: 2
+  # [x_min, x_max, y_min, y_max]: beyond the dirt patch (x <= 0.16) and the sponge, where the arm never goes.
+  areas:
+    - [0.26, 0.44, -0.40, -0.06]
+    - [0.26, 0.44, 0.02, 0.36]
+  half_size: [0.015, 0.035]
+  min_gap: 0.03
+not_applicable:
+  ro_color: "The Colosseum leaves it out for this task (paper appendix table: -); the dirt spots are wiped away"
+  ro_texture: "The Colosseum leaves it out for this task (paper appendix table: -); the dirt spots are wiped away"
+  ro_size: "The Colosseum leaves it out for this task (paper appendix table: -); the dirt spots are wiped away"

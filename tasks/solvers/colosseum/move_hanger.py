@@ -1,0 +1,36 @@
+"""MoveHanger-v1: pinch the hanger's eye across the pole (top-down, the fingers outside it), lift it off the pole's
+top, slide it out over the pole's free end, carry it in front of the other pole, slide it on, set it down and let go."""
+from __future__ import annotations
+
+import numpy as np
+
+from tasks.planner import PlanningFailed, ScriptedArm, final_success, reset_for_demo
+from tasks.colosseum.move_hanger import EYE_IN_HALF, HANG_DEPTH, POLE_LENGTH, POLE_RADIUS
+from tasks.solvers.colosseum.common import first_feasible_chain, hold, np0, pick
+
+OUT = 0.04  # the eye beyond the pole's free end while it is carried across
+LIFT = EYE_IN_HALF[1] - POLE_RADIUS  # centres the pole in the eye
+
+
+def solve(env, seed: int, variation: int | None = None) -> bool:
+    reset_for_demo(env, seed, variation)
+    task = env.unwrapped
+    arm = ScriptedArm(env)
+    yaw = float(task.stand_yaw()[0])
+    closing = np.array([-np.sin(yaw), np.cos(yaw), 0.0])  # across the poles, in the hanger's plane
+    grasp = np0(task.hanger.pose.p) - [0.0, 0.0, POLE_RADIUS]  # at the pole's axis height
+    up = np.array([0.0, 0.0, LIFT])
+    out = np0(task.pole_point(False, POLE_LENGTH + OUT)) + up
+    across = np0(task.pole_point(True, POLE_LENGTH + OUT)) + up
+    on = np0(task.pole_point(True, HANG_DEPTH)) + up
+    try:
+        pick(arm, grasp, closing, lift=LIFT)
+        plans = first_feasible_chain(arm, [[arm.top_down_pose(p, closing) for p in (out, across, on, on - up)]])
+        for k, plan in enumerate(plans):
+            arm.execute(plan, ignore_collision=k == 3)
+        arm.open_gripper()
+        arm.move(arm.top_down_pose(on + [0.0, 0.0, 0.08], closing))
+        hold(arm, 10)
+    except PlanningFailed as e:
+        return arm.failed(e)
+    return final_success(env)
