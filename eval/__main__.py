@@ -225,6 +225,7 @@ class EpisodeJob:
     seed: int
     strip: bool  # keep the front camera at every step: the episode's gallery strip (episode_strip_path)
     film: bool  # film it into episode_video_path
+    committed: bool = False  # its record exists (it runs again for a missing video or strip: the same episode)
 
 
 class EpisodeRunner:
@@ -330,7 +331,7 @@ def plan_task(settings: EpisodeSettings, task: str, seeds: range, seed_start: in
         if result is not None and not strip_missing and not video_missing:
             done[seed] = result
         else:
-            jobs.append(EpisodeJob(task, seed, strip, film))
+            jobs.append(EpisodeJob(task, seed, strip, film, committed=result is not None))
     return done, jobs
 
 
@@ -381,7 +382,7 @@ def evaluate(checkpoint: str, tasks: list[str] | None, episodes: int, seed_start
         ordered = [results[task][seed] for seed in seeds]
         if shard is None:
             write_gallery(settings.out, task, list(seeds[:GALLERY_EPISODES]),
-                          stale=any(job.task == task and job.strip for job in jobs))
+                          stale=any(job.task == task and job.strip and not job.committed for job in jobs))
         summaries[task] = summarize(ordered)
         all_rows[task] = [{k: v for k, v in asdict(r).items() if k != "steps"} for r in ordered]  # traces: per seed
     report = {"checkpoint": settings.checkpoint_id, "setting": setting, "seed_start": seed_start,

@@ -15,6 +15,7 @@ from sam2act_ms.models.checkpoint import load_policy
 from sam2act_ms.data.episode_file import iter_episodes
 from sam2act_ms.models.config import ProprioConfig
 from sam2act_ms.models.inputs import make_proprio
+from sam2act_ms.models.protocol import KeyframePrediction
 from sam2act_ms.models.sam2act_plus import SAM2ActPlus
 from trainer import stage1
 from trainer.config import DataConfig, OptimConfig, RunConfig
@@ -23,18 +24,25 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 class DemoKeyframes:
-    """A 'policy' that replays one demo's keyframes: what a perfect SAM2Act would predict."""
+    """A 'policy' that replays one demo's keyframes: what a perfect SAM2Act would predict (the KeyframePolicy
+    Protocol of sam2act_ms.models.protocol)."""
+
+    cfg = None
+    has_memory = False
 
     def __init__(self, episode):
         self.kf = episode.keyframes
         self.resets = 0
         self.fingers: list[np.ndarray] = []  # what the policy's proprio is made from, at each step
 
-    def reset(self) -> None:
+    def reset(self, seed: int = 0) -> None:
         self.k = 0
         self.resets += 1
 
-    def predict(self, obs, instruction):
+    def clear_memory(self) -> None:
+        pass
+
+    def keyframe(self, obs) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         assert obs["sensor_data"]["front"]["rgb"].shape == (1, 64, 64, 3)  # rendered at the demos' size
         k = min(self.k, len(self.kf) - 1)
         self.k += 1
@@ -42,6 +50,10 @@ class DemoKeyframes:
         pose = torch.from_numpy(self.kf.tcp_pose[k:k + 1])
         return (pose[:, :3], pose[:, 3:], torch.tensor([bool(self.kf.gripper_open[k])]),
                 torch.tensor([bool(self.kf.ignore_collision[k])]))
+
+    def predict_keyframe(self, obs, instruction) -> KeyframePrediction:
+        position, quaternion, gripper_open, ignore = self.keyframe(obs)
+        return KeyframePrediction(position, quaternion, gripper_open, ignore, torch.full((1, 3), float("nan")))
 
 
 @pytest.mark.parametrize("task", ["ReopenDrawer-v1", "PutBlockBack-v1"])
@@ -109,8 +121,8 @@ def test_the_closed_loop_decision_is_the_first_post_cue_target_near_a_variation(
 
 def test_a_policy_that_stays_put_fails(memorybench_demos):
     class Stay(DemoKeyframes):
-        def predict(self, obs, instruction):
-            p, q, g, c = super().predict(obs, instruction)
+        def keyframe(self, obs):
+            p, q, g, c = super().keyframe(obs)
             first = torch.from_numpy(self.kf.tcp_pose[:1])
             return first[:, :3], first[:, 3:], torch.tensor([True]), c
 

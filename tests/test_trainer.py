@@ -12,6 +12,8 @@ import re
 import shutil
 import signal
 import socket
+import struct
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -280,8 +282,8 @@ def test_an_ignored_sigint_stays_ignored_and_sigterm_still_stops():
 
 def damage(path: Path, how: str) -> None:
     """Damage the checkpoint at ``path`` in place: ``truncated`` (its first half), ``empty`` (zero bytes),
-    ``random`` (as many random bytes), ``flipped`` (one byte of its middle inverted) or ``missing keys`` (an
-    intact weights-only checkpoint without the optimizer state)."""
+    ``random`` (as many random bytes), ``flipped`` (one byte of a tensor inverted: it still loads) or ``missing
+    keys`` (an intact weights-only checkpoint without the optimizer state)."""
     data = path.read_bytes()
     if how == "truncated":
         path.write_bytes(data[: len(data) // 2])
@@ -289,9 +291,12 @@ def damage(path: Path, how: str) -> None:
         path.write_bytes(b"")
     elif how == "random":
         path.write_bytes(random.Random(path.name).randbytes(len(data)))
-    elif how == "flipped":
-        middle = len(data) // 2
-        path.write_bytes(data[:middle] + bytes([data[middle] ^ 0xFF]) + data[middle + 1:])
+    elif how == "flipped":  # in the largest tensor's bytes (not in a header's alignment padding, which no one reads)
+        with zipfile.ZipFile(path) as archive:
+            record = max(archive.infolist(), key=lambda info: info.file_size)
+        name_length, extra_length = struct.unpack("<HH", data[record.header_offset + 26:record.header_offset + 30])
+        at = record.header_offset + 30 + name_length + extra_length + record.file_size // 2
+        path.write_bytes(data[:at] + bytes([data[at] ^ 0xFF]) + data[at + 1:])
     elif how == "missing keys":
         state = load_checkpoint(path)
         del state["optimizer"]

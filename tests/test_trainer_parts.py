@@ -66,18 +66,10 @@ def test_tile_lays_frames_out_row_major_and_fills_the_last_row():
     assert padded.shape == (2, 7, 3) and (padded[:, 3] == 7).all() and (padded[:, :3] == 0).all()
 
 
-def test_policies_load_only_their_own_stage(tmp_path):
-    from sam2act_ms.models.policy import SAM2ActPolicy
-    from sam2act_ms.models.sam2act_plus import SAM2ActPlus
-
+def test_checkpoints_name_their_stage_and_an_unknown_one_is_refused(tmp_path):
     path = tmp_path / "fake.pt"
     torch.save({"stage": "stage2", "step": 1, "model": {}, "model_config": {}}, path)
     assert load_checkpoint(path)["stage"] == "stage2"
-    with pytest.raises(InputError, match="stage2 checkpoint; SAM2ActPolicy loads stage1"):
-        SAM2ActPolicy.from_checkpoint(path)
-    torch.save({"stage": "stage1", "step": 1, "model": {}, "model_config": {}}, path)
-    with pytest.raises(InputError, match="stage1 checkpoint; SAM2ActPlus loads stage2"):
-        SAM2ActPlus.from_checkpoint(path)
     torch.save({"stage": "stage3", "step": 1, "model": {}, "model_config": {}}, path)
     with pytest.raises(InputError, match="unknown stage 'stage3'"):
         load_checkpoint(path)

@@ -61,7 +61,7 @@ def read_intact(path: str | Path) -> dict:
     except Exception as e:  # noqa: BLE001 - a damaged archive raises several types (BadZipFile, EOFError, ...)
         raise InputError(f"{path} is not a complete checkpoint archive ({one_line(e)})") from e
     if bad is not None:
-        raise InputError(f"{path} is damaged: its record {bad} fails its CRC-32 check")
+        raise InputError(f"{path} is damaged: its record {bad.split('/', 1)[-1]} fails its CRC-32 check")
     state = load_checkpoint(path)
     missing = sorted(set(RESUME_KEYS) - set(state))
     if missing:
