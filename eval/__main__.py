@@ -241,7 +241,6 @@ class EpisodeRunner:
         episode with its pictures) -> its result."""
         import torch
 
-        from eval import baselines
         from eval.rollout import Rollout
         from eval.video import EpisodeVideo
 
@@ -250,8 +249,6 @@ class EpisodeRunner:
             self.close()
             self.rollout = Rollout(job.task, s.image_size, s.perturbation)
         frames: list[np.ndarray] | None = [] if job.strip else None
-        if isinstance(self.policy, baselines.RandomPosePolicy):
-            self.policy.episode_seed = job.seed
         torch.manual_seed(0)  # the global RNG as the episode's first step finds it, whoever ran what before it
         video_path = episode_video_path(s.out, job.task, job.seed)
         with EpisodeVideo(video_path, s.video) if job.film else contextlib.nullcontext() as episode_video:
