@@ -134,18 +134,6 @@ class GenerateConfig:
             )
 
 
-def _failure_reason(recorder: DemoRecorder) -> str:
-    """Why a demonstrator returned False: the planner's message and the step, or the subgoals it reached."""
-    if recorder.failure is not None:
-        step, message = recorder.failure
-        return f"planning failed at step {step}: {message}"
-    if not recorder.has_record:
-        return "demonstrator returned False before resetting the env"
-    flags = {k: bool(v[0]) for k, v in recorder.unwrapped.evaluate().items()
-             if isinstance(v, torch.Tensor) and v.dtype == torch.bool}
-    return f"demonstrator returned False after {recorder.num_steps} steps; end flags {flags}"
-
-
 class EpisodeGenerator:
     """Runs seeds of one task; builds its two envs (recording and rendering) on first use."""
 
@@ -188,7 +176,7 @@ class EpisodeGenerator:
             variation = balanced_variation(seed, base.num_variations)
         try:
             solved = bool(demonstrator(recorder, seed, variation))
-            reason = "" if solved else _failure_reason(recorder)
+            reason = "" if solved else recorder.failure_reason()
         except Exception as e:  # a crash on one seed is that seed's failure, reported, not the run's end
             solved, reason = False, f"demonstrator raised {type(e).__name__}: {e}"
             print(f"[tasks.generate] seed {seed}: {reason}\n{traceback.format_exc()}", file=sys.stderr)

@@ -7,8 +7,8 @@ Each task's demonstrator runs state-only through the same recorder as ``tasks.ge
 ``seed % variations``, as generate gives it, and the same step budget, ``DemoRecorder.max_steps``), and the
 keyframes are counted with generate's rule. Prints a Markdown table: task, succeeded / episodes, success rate,
 keyframes_mean (over the solved demos), seconds per demo, the slowest demo's seed and seconds, and the peak resident
-memory of the processes that ran the task (each chunk of seeds runs in a fresh process). A seed that stops on the budget, or whose demonstrator raises, is a
-failed seed with its reason in the JSON.
+memory of the processes that ran the task (each chunk of seeds runs in a fresh process). Every failed seed (one
+that stops on the budget, raises, or returns False) has its reason in the JSON, as tasks.generate records it.
 """
 from __future__ import annotations
 
@@ -51,8 +51,8 @@ def run_seeds(job: tuple[str, list[int]]) -> tuple[str, list[dict]]:
             solved = bool(solve(recorder, seed, balanced_variation(seed, recorder.unwrapped.num_variations)))
         except Exception as e:  # noqa: BLE001 -- as tasks.generate: one seed's crash is that seed's failure
             solved, reason = False, f"{type(e).__name__}: {e}"
-        if not solved and reason is None and recorder.failure is not None:
-            reason = f"planning failed at step {recorder.failure[0]}: {recorder.failure[1]}"
+        if not solved and reason is None:
+            reason = recorder.failure_reason()
         row = {"seed": seed, "success": solved, "seconds": round(time.perf_counter() - start, 3),
                "peak_mib": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)}
         if reason is not None:

@@ -105,6 +105,18 @@ class DemoRecorder(gymnasium.Wrapper):
         """The demonstrator gives up here: keep the step and its reason (``failure``) for the failure record."""
         self.failure = (self.num_steps, str(message))
 
+    def failure_reason(self) -> str:
+        """Why the demonstrator returned False: the planner's message and the step (``note_failure``), or the
+        subgoals it reached."""
+        if self.failure is not None:
+            step, message = self.failure
+            return f"planning failed at step {step}: {message}"
+        if not self.has_record:
+            return "demonstrator returned False before resetting the env"
+        flags = {k: bool(v[0]) for k, v in self.env.unwrapped.evaluate().items()
+                 if isinstance(v, torch.Tensor) and v.dtype == torch.bool}
+        return f"demonstrator returned False after {self.num_steps} steps; end flags {flags}"
+
     def set_memory_decision(self, flag: bool) -> None:
         """Mark the following actions as moving to a goal that depends on the variation (after the cue)."""
         self._memory_decision = bool(flag)
