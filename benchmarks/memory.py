@@ -46,14 +46,14 @@ def bench_scale(scale: str, device: torch.device, batch: int, repeats: int, came
     obs = tabletop_observation(batch=batch, size=camera_size, cameras=policy.cfg.render.cameras)
     obs["agent"] = {"qpos": torch.tensor([[0.0, 0.0, 0.0, -2.0, 0.0, 2.0, 0.8, 0.04, 0.04]]).expand(batch, -1)}
 
-    policy.predict(obs, INSTRUCTION)  # loads the text encoder, warms up kernels
+    policy.predict_keyframe(obs, INSTRUCTION)  # loads the text encoder, warms up kernels
     plus.reset()
     for _ in range(plus.memory.cfg.num_maskmem):  # fill the bank
-        plus.predict(obs, INSTRUCTION)
+        plus.predict_keyframe(obs, INSTRUCTION)
     base_times, plus_times = [], []
     for _ in range(repeats):
-        base_times.append(_timed(lambda: policy.predict(obs, INSTRUCTION), device))
-        plus_times.append(_timed(lambda: plus.predict(obs, INSTRUCTION), device))
+        base_times.append(_timed(lambda: policy.predict_keyframe(obs, INSTRUCTION), device))
+        plus_times.append(_timed(lambda: plus.predict_keyframe(obs, INSTRUCTION), device))
     assert plus.bank.num_entries(0) == plus.memory.cfg.num_maskmem
 
     # The memory modules alone on this episode's token map: attention over the full bank + encoding one memory.

@@ -107,7 +107,7 @@ def bench_config(path: str, device: torch.device, repeats: int, train_batch: int
            "sensor_param": {c: {k: v.to(device) for k, v in d.items()} for c, d in obs["sensor_param"].items()},
            "agent": {"qpos": obs["agent"]["qpos"].to(device)}}
     policy.reset()
-    predict = _time(lambda: policy.predict(obs, INSTRUCTION), device, warmup=1, repeats=repeats)
+    predict = _time(lambda: policy.predict_keyframe(obs, INSTRUCTION), device, warmup=1, repeats=repeats)
 
     batch = _training_batch(policy, train_batch, device)
     policy.train()

@@ -192,7 +192,8 @@ class EpisodeGenerator:
         if hasattr(base, "variation_anchors"):
             meta["variation_anchors"] = base.variation_anchors()[0].cpu().numpy().round(5).tolist()
         if not solved:
-            write_failure(self.task_dir, seed, reason, {**meta, "num_steps": traj.num_steps if traj else 0})
+            write_failure(self.task_dir, seed, reason, {**meta, "num_steps": traj.num_steps if traj else 0,
+                                                        "generation_seconds": round(time.perf_counter() - start, 3)})
             return {"seed": seed, "status": "failed", "reason": reason, "seconds": time.perf_counter() - start}
 
         keyframes = Keyframes.from_trajectory(traj)
@@ -221,6 +222,9 @@ class EpisodeGenerator:
             "seconds": time.perf_counter() - start,
         }
 
+
+SLOWEST_REPORTED = 3
+"""How many of the slowest seeds (generation seconds, solved or failed) the summary lists."""
 
 _EPISODE_FIELDS = ("task", "out", "obs_every", "image_size", "variation", "mcap", "perturbation")
 """GenerateConfig fields that shape an episode (the others only choose which seeds run, and how)."""
@@ -281,12 +285,18 @@ def _recorded_version(paths: dict[str, Path], status: str) -> str | None:
 def summarize(config: GenerateConfig, task_dir: Path) -> dict[str, Any]:
     """Totals over the seeds of the run (``config.seeds()``: the requested range, or its shard's part), read back
     from the committed records on disk."""
-    keyframes, steps, failures, variations = [], [], [], {}
+    keyframes, steps, failures, variations, timed = [], [], [], {}, []
     seeds = config.seeds()
     for seed in seeds:
         status, detail = episode_status(task_dir, seed)
+        if status == "failed":
+            seconds = json.loads(episode_paths(task_dir, seed)["failed"].read_text()).get("generation_seconds")
+            if seconds is not None:
+                timed.append({"seed": seed, "seconds": seconds, "status": status})
         if status == "complete":
             record = json.loads(episode_paths(task_dir, seed)["json"].read_text())
+            if "generation_seconds" in record["sam2act_ms"]:
+                timed.append({"seed": seed, "seconds": record["sam2act_ms"]["generation_seconds"], "status": status})
             keyframes.append(record["sam2act_ms"]["num_keyframes"])
             steps.append(record["episodes"][0]["elapsed_steps"])
             variation = record["sam2act_ms"].get("variation")
@@ -305,6 +315,7 @@ def summarize(config: GenerateConfig, task_dir: Path) -> dict[str, Any]:
         "steps_mean": float(np.mean(steps)) if steps else None,
         "variations": variations,
         "failures": failures,
+        "slowest": sorted(timed, key=lambda row: -row["seconds"])[:SLOWEST_REPORTED],
     }
     if config.shard is not None:
         summary["shard"] = {"index": config.shard[0], "count": config.shard[1], "episodes": config.episodes}
@@ -410,6 +421,8 @@ def main(argv: list[str] | None = None) -> int:
         f"(success_rate {rate}), keyframes_mean {summary['keyframes_mean']}, "
         f"{summary['seconds']} s -> {config.summary_path()}"
     )
+    if summary["slowest"]:
+        print("slowest: " + ", ".join(f"seed {r['seed']} {r['seconds']:.1f} s ({r['status']})" for r in summary["slowest"]))
     return 0
 
 

@@ -88,7 +88,7 @@ def test_trainer_stage2_bad_input(tmp_path, fake_demos, junk, capsys):
     prog = "trainer.stage2"
     fails(main, ["--config", str(tmp_path / "missing.yaml")], capsys, prog, "config file not found")
     fails(main, [*base, f"init={tmp_path / 'missing.pt'}"], capsys, prog, "checkpoint not found", "missing.pt")
-    fails(main, [*base, f"init={junk}"], capsys, prog, "is not a readable checkpoint")
+    fails(main, [*base, f"init={junk}"], capsys, prog, "is not a complete checkpoint archive")
     fails(main, [*base, "windows=0"], capsys, prog, "windows must be >= 1, got 0")
     fails(main, [*base, "window=abc"], capsys, prog, "window='abc'", "expected an integer")
 
@@ -109,7 +109,7 @@ def test_eval_bad_input(tmp_path, junk, capsys):
     out = ["--out", str(tmp_path / "eval")]
     prog = "eval"
     fails(main, ["--checkpoint", str(tmp_path / "missing.pt"), *out], capsys, prog, "--checkpoint=", "no such file")
-    fails(main, ["--checkpoint", str(junk), *out], capsys, prog, "random.pt is not a readable checkpoint")
+    fails(main, ["--checkpoint", str(junk), *out], capsys, prog, "random.pt is not a complete checkpoint archive")
     fails(main, ["--checkpoint", str(junk), "--perturbation", "bogus", *out], capsys, prog,
           "unknown perturbation factor(s) ['bogus']", "light_color")
     fails(main, ["--checkpoint", str(junk), "--episodes", "0", *out], capsys, prog,

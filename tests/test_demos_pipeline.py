@@ -44,6 +44,10 @@ def test_generation_commits_labelled_episodes(run):
     assert summary["episodes_succeeded"] == 2 and summary["success_rate"] == 1.0
     assert summary["keyframes_mean"] >= 3 and summary["seconds"] > 0
     episodes = list(iter_episodes(run.task_dir))
+    # The slowest seeds, slowest first, with the seconds each episode's record holds.
+    recorded = {e.seed: e.meta["generation_seconds"] for e in episodes}
+    assert [r["seed"] for r in summary["slowest"]] == sorted(recorded, key=lambda s: -recorded[s])
+    assert [r["seconds"] for r in summary["slowest"]] == sorted(recorded.values(), reverse=True)
     assert [e.seed for e in episodes] == list(SEEDS)
     for ep in episodes:
         traj, kf = ep.trajectory, ep.keyframes
@@ -231,6 +235,7 @@ def test_a_demo_past_its_step_budget_is_a_failed_seed_with_the_reason(tmp_path):
     assert summary["episodes_succeeded"] == 0
     status, reason = episode_status(tmp_path / TASK, SEEDS[0])
     assert status == "failed" and "budget of 10 control steps" in reason, reason
+    assert [(r["seed"], r["status"]) for r in summary["slowest"]] == [(SEEDS[0], "failed")]  # failed seeds timed too
 
 
 def test_a_motion_longer_than_the_limits_is_not_planned(run, monkeypatch):

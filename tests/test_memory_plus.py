@@ -118,13 +118,13 @@ def test_predict_keeps_the_bank_across_keyframes_and_resets(plus):
     obs = tabletop_observation(batch=1, size=64, cameras=plus.policy.cfg.render.cameras)
     obs["agent"] = {"qpos": torch.tensor([[0.0, 0.0, 0.0, -2.0, 0.0, 2.0, 0.8, 0.04, 0.04]])}
     plus.policy.reset()
-    memoryless = plus.policy.predict(obs, "open the drawer")
+    memoryless = plus.policy.predict_keyframe(obs, "open the drawer").action()
     plus.reset()
-    first = plus.predict(obs, "open the drawer")
+    first = plus.predict_keyframe(obs, "open the drawer").action()
     for a, b in zip(first, memoryless):
         assert torch.equal(a, b)
     for step in range(2, 12):
-        plus.predict(obs, "open the drawer")
+        plus.predict_keyframe(obs, "open the drawer")
         assert plus.bank.num_entries(0) == min(step, plus.memory.cfg.num_maskmem)
     assert plus.policy.keyframe_index == 11
     plus.reset()

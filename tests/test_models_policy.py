@@ -181,7 +181,7 @@ def test_predict_from_a_maniskill_observation_tracks_keyframes():
     policy.reset()
     first = policy.batch_from_obs(obs, instruction, torch.device("cpu"))["proprio"]
     assert torch.allclose(first, torch.tensor([[1.0, 0.04, 0.04, 1.0], [0.0, 0.01, 0.012, 1.0]]))
-    position, quat, gripper_open, ignore_collision = policy.predict(obs, instruction)
+    position, quat, gripper_open, ignore_collision = policy.predict_keyframe(obs, instruction).action()
     assert policy.training  # predict restores the mode
     for value, (key, (shape, dtype)) in zip((position, quat, gripper_open, ignore_collision), ACTION_KEYS.items()):
         assert value.shape == (2, *shape) and value.dtype == dtype, key

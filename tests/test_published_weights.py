@@ -59,7 +59,7 @@ def actions(policy: SAM2ActPolicy | SAM2ActPlus, steps: int = 2) -> list[tuple[t
     obs["agent"] = {"qpos": torch.tensor([[0.0, 0.0, 0.0, -2.0, 0.0, 2.0, 0.8, 0.04, 0.04]])}
     policy.reset()
     torch.manual_seed(0)
-    return [policy.predict(obs, INSTRUCTION) for _ in range(steps)]
+    return [policy.predict_keyframe(obs, INSTRUCTION).action() for _ in range(steps)]
 
 
 @pytest.mark.parametrize("network", ["SAM2Act", "SAM2Act+"])

@@ -136,6 +136,28 @@ def test_an_unfinished_build_is_never_read(memorybench_demos, tmp_path):
     assert len(KeyframeReplay(out)) > 0
 
 
+def test_a_killed_builds_folder_is_removed_by_the_next_build(memorybench_demos, tmp_path):
+    """SIGKILL leaves a build's ``.<name>.partial-<pid>`` behind; the next build of that replay deletes it, and
+    keeps the folder of a build whose process still runs."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "replay"
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    abandoned = tmp_path / f".replay.partial-{int(dead.stdout)}"
+    abandoned.mkdir()
+    (abandoned / "storage").write_bytes(b"half a replay")
+    live = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        running = tmp_path / f".replay.partial-{live.pid}"
+        running.mkdir()
+        build_replay([memorybench_demos / "ReopenDrawer-v1"], out, CAMERAS, starts_every=20, progress=False)
+        assert not abandoned.exists() and running.exists()
+    finally:
+        live.kill()
+    assert len(KeyframeReplay(out)) > 0
+
+
 def test_bad_settings_are_named(memorybench_demos, tmp_path, replay):
     with pytest.raises(ValueError, match="starts_every=15 must be a multiple of the episode's obs_every=20"):
         build_replay([memorybench_demos / "ReopenDrawer-v1"], tmp_path / "r", CAMERAS, starts_every=15,

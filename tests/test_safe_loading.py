@@ -111,3 +111,26 @@ def test_the_trainers_checkpoints_resume_under_weights_only(tmp_path, optimizer)
         torch.manual_seed(1)
         clip_and_step(m(x).square().mean(), o, s, list(m.parameters()), 1.0)
     assert all(torch.equal(a, b) for a, b in zip(model.state_dict().values(), fresh.state_dict().values()))
+
+
+def test_a_flipped_byte_in_a_tensor_is_refused_by_every_loader(tmp_path):
+    """``torch.load`` reads a tensor whose bytes changed on disk as a different weight; evaluation's loader (not
+    only the trainer's resume) checks the archive's CRC-32s and refuses it with one line."""
+    import struct
+    import zipfile
+
+    path = tmp_path / "policy.pt"
+    torch.save({"stage": "stage1", "step": 1, "model": {"w": torch.arange(4096.0)}, "model_config": {}}, path)
+    assert load_checkpoint(path)["step"] == 1
+    data = path.read_bytes()
+    with zipfile.ZipFile(path) as archive:
+        record = max(archive.infolist(), key=lambda info: info.file_size)
+    name_length, extra_length = struct.unpack("<HH", data[record.header_offset + 26:record.header_offset + 30])
+    at = record.header_offset + 30 + name_length + extra_length + record.file_size // 2
+    path.write_bytes(data[:at] + bytes([data[at] ^ 0xFF]) + data[at + 1:])
+    assert not torch.equal(torch.load(path, weights_only=True)["model"]["w"], torch.arange(4096.0))  # it still loads
+    with pytest.raises(InputError, match=r"policy.pt is damaged: its record .*data/0 fails its CRC-32 check"):
+        load_checkpoint(path)
+    path.write_bytes(data[: len(data) // 2])
+    with pytest.raises(InputError, match="policy.pt is not a complete checkpoint archive"):
+        load_policy(path)

@@ -9,7 +9,6 @@ import logging
 import re
 import shutil
 import time
-import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -49,19 +48,9 @@ def step_checkpoints(run_dir: str | Path) -> list[Path]:
 
 
 def read_intact(path: str | Path) -> dict:
-    """The checkpoint record at ``path`` if it is intact, else :class:`InputError` saying what is wrong.
-
-    Intact: a complete zip archive (what ``torch.save`` writes) whose every record matches its CRC-32 —
-    ``torch.load`` does not check them, so a flipped byte inside a tensor would otherwise load as a different
-    weight — that the weights-only loader reads as a training checkpoint holding every key of ``RESUME_KEYS``."""
-    path = Path(path)
-    try:
-        with zipfile.ZipFile(path) as archive:
-            bad = archive.testzip()
-    except Exception as e:  # noqa: BLE001 - a damaged archive raises several types (BadZipFile, EOFError, ...)
-        raise InputError(f"{path} is not a complete checkpoint archive ({one_line(e)})") from e
-    if bad is not None:
-        raise InputError(f"{path} is damaged: its record {bad.split('/', 1)[-1]} fails its CRC-32 check")
+    """The checkpoint record at ``path`` if it is intact, else :class:`InputError` saying what is wrong: intact is
+    what ``load_checkpoint`` reads (a complete archive, every record matching its CRC-32, weights only) and holds
+    every key of ``RESUME_KEYS``."""
     state = load_checkpoint(path)
     missing = sorted(set(RESUME_KEYS) - set(state))
     if missing:

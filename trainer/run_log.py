@@ -37,7 +37,11 @@ class RunLog:
             from torch.utils.tensorboard import SummaryWriter
 
             self.run_dir.mkdir(parents=True, exist_ok=True)
-            truncate_metrics(self.run_dir, start)
+            kept = truncate_metrics(self.run_dir, start)
+            # A resume past the last logged step (killed after its checkpoint, before summary.json) still
+            # reports the run's last metrics, from the lines it keeps.
+            self.last = last_logged(kept, "train")
+            self.last_eval = last_logged(kept, "eval") or None
             (self.run_dir / "config.yaml").write_text(config_yaml(config))
             self.writer = SummaryWriter(str(self.run_dir / "tensorboard"), purge_step=start + 1)  # steps 1-based
         self.bar = tqdm(total=self.run.steps, initial=start, desc=stage, unit="step", disable=not ctx.is_main)
@@ -105,14 +109,25 @@ def completed_summary(run_dir: str | Path, start: int, steps: int) -> dict | Non
     return None
 
 
-def truncate_metrics(run_dir: str | Path, step: int) -> None:
-    """On resume from ``step``: drop the metric lines of later steps (written before a crash; they are redone)."""
+def truncate_metrics(run_dir: str | Path, step: int) -> list[dict]:
+    """On resume from ``step``: drop the metric lines of later steps (written before a crash; they are redone).
+    Returns the lines kept, oldest first."""
     path = Path(run_dir) / "metrics.jsonl"
     if not path.exists():
-        return
+        return []
     kept = [line for line in path.read_text().splitlines() if line and json.loads(line)["step"] <= step]
     with atomic_path(path) as tmp:
         tmp.write_text("".join(line + "\n" for line in kept))
+    return [json.loads(line) for line in kept]
+
+
+def last_logged(records: list[dict], prefix: str) -> dict[str, float]:
+    """The newest of ``records`` (``metrics.jsonl`` lines) with ``<prefix>/`` metrics, without the prefix."""
+    for record in reversed(records):
+        metrics = {k.split("/", 1)[1]: v for k, v in record.items() if k.startswith(f"{prefix}/")}
+        if metrics:
+            return metrics
+    return {}
 
 
 def heatmap_picture(images: torch.Tensor, logits: torch.Tensor, target_uv: torch.Tensor | None) -> torch.Tensor:

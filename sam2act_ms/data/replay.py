@@ -148,6 +148,26 @@ def _sources_digest(sources: list[dict], cameras: Sequence[str], starts_every: i
     return hashlib.sha256(key.encode()).hexdigest()
 
 
+def remove_abandoned_partials(out_dir: Path) -> None:
+    """Delete the ``.<name>.partial-<pid>`` folders of builds of ``out_dir`` whose process is gone (killed before
+    its rename; a build that runs now on this machine keeps its folder)."""
+    for partial in out_dir.parent.glob(f".{out_dir.name}.partial-*"):
+        pid = partial.name.rsplit("-", 1)[-1]
+        if pid.isdigit() and not _process_alive(int(pid)):
+            log.info("removing %s, left by a replay build that did not finish", partial)
+            shutil.rmtree(partial, ignore_errors=True)
+
+
+def _process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process
+        return True
+    return True
+
+
 def build_replay(task_dirs: Sequence[str | Path], out_dir: str | Path, cameras: Sequence[str],
                  starts_every: int = 10, max_episodes: int | None = None, progress: bool = True) -> Path:
     """Write the keyframe replay of the demos in ``task_dirs`` (``data/demos/<task>``) to ``out_dir``.
@@ -182,6 +202,7 @@ def build_replay(task_dirs: Sequence[str | Path], out_dir: str | Path, cameras: 
     n_chain = sum(len(p.chain_frames) for p in plans)
     n_total = n_chain + sum(len(p.start_frames) for p in plans)
 
+    remove_abandoned_partials(out_dir)
     tmp_dir = out_dir.with_name(f".{out_dir.name}.partial-{os.getpid()}")
     shutil.rmtree(tmp_dir, ignore_errors=True)
     tmp_dir.mkdir(parents=True)

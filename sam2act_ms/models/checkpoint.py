@@ -8,7 +8,9 @@ size, tasks, instructions, the demos' ``demonstrator_versions``), ``code`` (the 
 trainer's resume state (optimizer, schedule, RNG). Published weights (``sam2act_ms.models.published``: a
 safetensors file and its JSON) give the same record without the resume state.
 
-Loading never runs code from the file: a checkpoint is unpickled with ``weights_only=True``, which admits tensors,
+A checkpoint must be a complete archive whose every record matches its CRC-32 (``torch.load`` does not check them,
+so a flipped byte inside a tensor would otherwise load as a different weight). Loading never runs code from the
+file: a checkpoint is unpickled with ``weights_only=True``, which admits tensors,
 their storages and plain containers and numbers, and nothing else. That is all a trainer checkpoint holds (configs
 are stored as dicts, RNG states as uint8 tensors, optimizer and schedule states as dicts of tensors and numbers), so
 no global is allow-listed. A file that is neither is refused with an :class:`InputError` naming it.
@@ -18,11 +20,12 @@ from __future__ import annotations
 import pickle
 import re
 import warnings
+import zipfile
 from pathlib import Path
 
 import torch
 
-from sam2act_ms.utils.cli import InputError, MissingInputError
+from sam2act_ms.utils.cli import InputError, MissingInputError, one_line
 
 from .policy import SAM2ActPolicy
 from .published import is_safetensors, read_published
@@ -40,6 +43,7 @@ def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") 
         raise MissingInputError(f"checkpoint not found: {path}")
     if is_safetensors(path):
         return read_published(path, map_location)
+    _check_archive(path)
     state = _unpickle(path, map_location)
     missing = {"stage", "step", "model", "model_config"} - set(state) if isinstance(state, dict) else {"all"}
     if missing:
@@ -47,6 +51,22 @@ def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") 
     if state["stage"] not in STAGES:
         raise InputError(f"{path}: unknown stage {state['stage']!r}; expected one of {list(STAGES)}")
     return state
+
+
+def _check_archive(path: Path) -> None:
+    """:class:`InputError` when ``path`` is not a complete zip archive (what ``torch.save`` writes) or one of its
+    records fails its CRC-32 check. A bare pickle (protocol 2 or later) is left to the weights-only unpickler to
+    refuse or read."""
+    with path.open("rb") as f:
+        if f.read(1) == b"\x80":
+            return
+    try:
+        with zipfile.ZipFile(path) as archive:
+            bad = archive.testzip()
+    except Exception as e:  # noqa: BLE001 - a damaged archive raises several types (BadZipFile, EOFError, ...)
+        raise InputError(f"{path} is not a complete checkpoint archive ({one_line(e)})") from e
+    if bad is not None:
+        raise InputError(f"{path} is damaged: its record {bad.split('/', 1)[-1]} fails its CRC-32 check")
 
 
 def _unpickle(path: Path, map_location: str | torch.device) -> object:

@@ -98,18 +98,7 @@ def eval_mode(module: nn.Module) -> Iterator[None]:
         module.train(was_training)
 
 
-class KeyframeActor:
-    """``predict``, the tuple form of ``predict_keyframe`` (``protocol.KeyframePolicy``), for scripts and tests."""
-
-    @torch.no_grad()
-    def predict(self, obs: Mapping[str, Any], instruction: str) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-        """ManiSkill rgb+depth observation (batched) + instruction -> the next keyframe action, world frame:
-        position_xyz (B, 3), quaternion (B, 4) wxyz, gripper_open (B,) bool, ignore_collision (B,) bool: one
-        keyframe step, as ``predict_keyframe``."""
-        return self.predict_keyframe(obs, instruction).action()
-
-
-class SAM2ActPolicy(KeyframeActor, nn.Module):
+class SAM2ActPolicy(nn.Module):
     """SAM2Act (module docstring); a ``protocol.KeyframePolicy`` without memory."""
 
     has_memory = False

@@ -33,7 +33,7 @@ from sam2act_ms.utils.config import apply_overrides, from_dict, load_yaml
 from .config import SAM2ActConfig
 from .memory import CoarseMemory, MemoryConfig
 from .mvt import NUM_VIEWS
-from .policy import CoarseOutput, KeyframeActor, SAM2ActPolicy, build_policy, eval_mode
+from .policy import CoarseOutput, SAM2ActPolicy, build_policy, eval_mode
 from .protocol import KeyframePrediction
 
 
@@ -64,7 +64,7 @@ def plus_config_from_dict(data: dict[str, Any]) -> SAM2ActPlusConfig:
     return cfg
 
 
-class SAM2ActPlus(KeyframeActor, nn.Module):
+class SAM2ActPlus(nn.Module):
     """``policy`` (a SAM2Act network, usually stage-1 trained) + coarse-branch memory. Module docstring: the steps;
     a ``protocol.KeyframePolicy`` with memory."""
 
