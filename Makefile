@@ -14,10 +14,11 @@ EVAL_EPISODES ?= 6
 setup:
 	@bash scripts/setup.sh
 
-# One intra-op thread: the resume tests compare weights bit for bit, and with OMP_NUM_THREADS=2 a resumed run was
-# seen to differ from an uninterrupted one at the 1e-8 level (not yet traced; see docs/training.md, Resume).
+# The test files run in one process per core (pytest-xdist; a file's tests share its fixtures in one process),
+# each with one intra-op thread: the resume tests compare weights bit for bit, and with OMP_NUM_THREADS=2 a resumed
+# run was seen to differ from an uninterrupted one at the 1e-8 level (not yet traced; see docs/training.md, Resume).
 test: setup
-	OMP_NUM_THREADS=1 $(PY) -m pytest -q
+	OMP_NUM_THREADS=1 $(PY) -m pytest -q -n auto --dist loadfile
 
 test-slow: setup
 	$(PY) -m pytest -q -m slow
