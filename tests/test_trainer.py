@@ -144,19 +144,18 @@ def test_run_resumed_after_a_crash_equals_an_uninterrupted_one(straight_run, mem
     assert tensorboard_scalars(resumed, "train/loss") == tensorboard_scalars(straight, "train/loss")
 
 
-def test_killed_after_the_last_checkpoint_the_rerun_reports_the_runs_final_metrics(straight_run, memorybench_demos,
-                                                                                    tmp_path):
+def test_killed_after_the_last_checkpoint_the_rerun_reports_the_runs_final_metrics(memorybench_demos, tmp_path):
     """Killed between the last checkpoint and summary.json, the same command again trains no step and still
     writes the summary the run would have had (its last logged loss), not an empty one."""
-    straight, straight_summary = straight_run
     run_dir = tmp_path / "killed_at_the_end"
-    shutil.copytree(straight, run_dir)
+    first = stage1.train(stage1_config(memorybench_demos, run_dir, 2))
+    logged = metrics(run_dir)
     (run_dir / "summary.json").unlink()
-    summary = stage1.train(stage1_config(memorybench_demos, run_dir, 4))
-    assert summary["resumed_from"] == 4 and summary["steps"] == 4
-    assert summary["final"] == straight_summary["final"] and summary["final"]["loss"] > 0
-    assert json.loads((run_dir / "summary.json").read_text())["final"] == straight_summary["final"]
-    assert metrics(run_dir) == metrics(straight)
+    summary = stage1.train(stage1_config(memorybench_demos, run_dir, 2))
+    assert summary["resumed_from"] == 2 and summary["steps"] == 2
+    assert summary["final"] == first["final"] and summary["final"]["loss"] > 0
+    assert json.loads((run_dir / "summary.json").read_text())["final"] == first["final"]
+    assert metrics(run_dir) == logged
 
 
 def test_stop_request_checkpoints_and_the_rerun_finishes_identically(straight_run, memorybench_demos, tmp_path,
