@@ -289,20 +289,19 @@ def summarize(config: GenerateConfig, task_dir: Path) -> dict[str, Any]:
     seeds = config.seeds()
     for seed in seeds:
         status, detail = episode_status(task_dir, seed)
-        if status == "failed":
-            seconds = json.loads(episode_paths(task_dir, seed)["failed"].read_text()).get("generation_seconds")
-            if seconds is not None:
-                timed.append({"seed": seed, "seconds": seconds, "status": status})
+        paths = episode_paths(task_dir, seed)
         if status == "complete":
-            record = json.loads(episode_paths(task_dir, seed)["json"].read_text())
-            if "generation_seconds" in record["sam2act_ms"]:
-                timed.append({"seed": seed, "seconds": record["sam2act_ms"]["generation_seconds"], "status": status})
+            record = json.loads(paths["json"].read_text())
+            seconds = record["sam2act_ms"].get("generation_seconds")
             keyframes.append(record["sam2act_ms"]["num_keyframes"])
             steps.append(record["episodes"][0]["elapsed_steps"])
             variation = record["sam2act_ms"].get("variation")
             variations[str(variation)] = variations.get(str(variation), 0) + 1
         else:
             failures.append({"seed": seed, "status": status, "reason": detail})
+            seconds = json.loads(paths["failed"].read_text()).get("generation_seconds") if status == "failed" else None
+        if seconds is not None:
+            timed.append({"seed": seed, "seconds": seconds, "status": status})
     summary = {
         "task": config.task,
         "seed_start": config.seed_start,

@@ -14,6 +14,7 @@ from torch import nn
 
 from sam2act_ms.models.checkpoint import load_checkpoint, load_policy
 from sam2act_ms.utils.cli import InputError
+from tests.checkpoint_damage import damage
 from trainer.checkpoint import checkpoint_path, resume, save_checkpoint
 from trainer.config import OptimConfig
 from trainer.distributed import Dist, rank_generators
@@ -116,21 +117,15 @@ def test_the_trainers_checkpoints_resume_under_weights_only(tmp_path, optimizer)
 def test_a_flipped_byte_in_a_tensor_is_refused_by_every_loader(tmp_path):
     """``torch.load`` reads a tensor whose bytes changed on disk as a different weight; evaluation's loader (not
     only the trainer's resume) checks the archive's CRC-32s and refuses it with one line."""
-    import struct
-    import zipfile
-
     path = tmp_path / "policy.pt"
     torch.save({"stage": "stage1", "step": 1, "model": {"w": torch.arange(4096.0)}, "model_config": {}}, path)
     assert load_checkpoint(path)["step"] == 1
-    data = path.read_bytes()
-    with zipfile.ZipFile(path) as archive:
-        record = max(archive.infolist(), key=lambda info: info.file_size)
-    name_length, extra_length = struct.unpack("<HH", data[record.header_offset + 26:record.header_offset + 30])
-    at = record.header_offset + 30 + name_length + extra_length + record.file_size // 2
-    path.write_bytes(data[:at] + bytes([data[at] ^ 0xFF]) + data[at + 1:])
+    intact = path.read_bytes()
+    damage(path, "flipped")
     assert not torch.equal(torch.load(path, weights_only=True)["model"]["w"], torch.arange(4096.0))  # it still loads
     with pytest.raises(InputError, match=r"policy.pt is damaged: its record .*data/0 fails its CRC-32 check"):
         load_checkpoint(path)
-    path.write_bytes(data[: len(data) // 2])
+    path.write_bytes(intact)
+    damage(path, "truncated")
     with pytest.raises(InputError, match="policy.pt is not a complete checkpoint archive"):
         load_policy(path)
