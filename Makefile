@@ -15,8 +15,8 @@ setup:
 	@bash scripts/setup.sh
 
 # The test files run in one process per core (pytest-xdist; a file's tests share its fixtures in one process),
-# each with one intra-op thread: the resume tests compare weights bit for bit, and with OMP_NUM_THREADS=2 a resumed
-# run was seen to differ from an uninterrupted one at the 1e-8 level (not yet traced; see docs/training.md, Resume).
+# each with one intra-op thread, for speed: two 2-thread processes on 2 cores wait on each other's threads. The
+# resume tests set 1 and 2 threads themselves (tests/test_trainer.py, ``threads``).
 test: setup
 	OMP_NUM_THREADS=1 $(PY) -m pytest -q -n auto --dist loadfile
 
@@ -36,19 +36,11 @@ demo: setup
 	@for policy in sam2act sam2act_plus; do \
 		ls runs/demo/ReopenDrawer-v1/eval_$$policy/none/ReopenDrawer-v1/seed_1000000.mp4 || exit 1; done
 
-# The published numbers (results/memorybench_cpu.{json,md}): every MemoryBench task at CPU scale, one after the
-# other, with the sizes they were measured with (docs/results.md), and the random-pose baseline. Resumable: each
-# step skips what is done; rows of results/memorybench_cpu.json whose runs are no longer in runs/ are kept.
+# The published numbers (results/memorybench_cpu.{json,md}): every MemoryBench task whose published rows are missing
+# or stale (made by other code), with the sizes they were measured with (docs/results.md), and the random-pose
+# baseline; fresh rows are carried over. Resumable: each step skips what is done.
 reproduce: setup
-	REPRO_STAGE1_STEPS=3000 REPRO_STAGE2_STEPS=1000 bash scripts/reproduce_task.sh ReopenDrawer-v1
-	REPRO_TRAIN_EPISODES=100 REPRO_STAGE1_EPISODES=20 REPRO_STAGE1_STEPS=2000 REPRO_STAGE2_STEPS=1500 \
-		REPRO_STAGE2_AUGMENT=true bash scripts/reproduce_task.sh PutBlockBack-v1
-	REPRO_STAGE1_STEPS=4000 REPRO_STAGE2_STEPS=700 REPRO_STAGE2_PROCS=2 REPRO_AUGMENT_YAW_DEG=0 \
-		bash scripts/reproduce_task.sh RearrangeBlock-v1
-	$(PY) -m eval --checkpoint random --tasks ReopenDrawer-v1 PutBlockBack-v1 RearrangeBlock-v1 --episodes 30 \
-		--out runs/memorybench/random
-	$(PY) -m eval.memorybench --runs runs/memorybench --out results/memorybench_cpu \
-		--publish-weights results/weights --readme README.md
+	bash scripts/reproduce.sh
 
 # The Colosseum result (results/colosseum_cpu.{json,md,png}, docs/evaluation.md): one multi-task stage-1 SAM2Act on
 # the unperturbed demos of 8 suite tasks, evaluated under none, each factor that applies and all, and the random-pose

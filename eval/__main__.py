@@ -341,6 +341,7 @@ def evaluate(checkpoint: str, tasks: list[str] | None, episodes: int, seed_start
     (``run_episodes``). ``shard`` ``(K, N)``: only the seeds whose index is K modulo N, summed up in
     ``results_shard_K_of_N.json`` instead (no results.json, results.md or galleries)."""
     from sam2act_ms.utils.device import resolve_device
+    from sam2act_ms.utils.provenance import code_state
     from tasks.perturbations.factors import SETTINGS
 
     if episodes < 1 or max_keyframes < 1 or workers < 1:
@@ -383,7 +384,7 @@ def evaluate(checkpoint: str, tasks: list[str] | None, episodes: int, seed_start
         summaries[task] = summarize(ordered)
         all_rows[task] = [{k: v for k, v in asdict(r).items() if k != "steps"} for r in ordered]  # traces: per seed
     report = {"checkpoint": settings.checkpoint_id, "setting": setting, "seed_start": seed_start,
-              "max_keyframes": max_keyframes, "tasks": summaries, "episodes": all_rows}
+              "max_keyframes": max_keyframes, "code": code_state(), "tasks": summaries, "episodes": all_rows}
     if shard is not None:
         report["shard"] = {"index": shard[0], "count": shard[1], "episodes": episodes}
         write_json_atomic(shard_results_path(settings.out, shard), report)

@@ -19,18 +19,24 @@ and ``sam2act_plus``; and the random-pose baseline's closed loop of every task, 
                    "sam2act_plus": {...}, "random": {...}}, ...}
 
 ``provenance`` comes from the stage's ``summary.json`` (the commit and machine it trained on, its demos'
-demonstrator versions, its wall time) and the closed loop's records (the test seeds, the evaluation's wall time);
-the random baseline has no training, so only the latter. ``weights`` names the published weights of the policy
+demonstrator versions, its wall time) and the closed loop's records (the test seeds, the evaluation's wall time,
+``evaluation_code``: the commit that wrote its results.json); the random baseline has no training, so only the
+latter. ``weights`` names the published weights of the policy
 (``eval.publish``) when ``--publish-weights DIR`` wrote them, as ``DIR/<task>/<policy>.safetensors`` from the
 checkpoint the closed loop evaluated, and is null otherwise: a row says explicitly whether it has weights.
 
 ``<out>.md``: the same as a table beside the paper's numbers, with each row's commit (short; "–" for rows from
-before commits were recorded), and ``<out>_curves.png``: the in-training open-loop metrics (``run.eval_every`` on
+before commits were recorded) and "(stale)" after it when the row may not be what today's code measures
+(``stale_reasons``, printed on stdout: its demos' demonstrator version, or the model, trainer or executor code of
+``CODE_PARTS`` differs from this checkout's), and ``<out>_curves.png``: the in-training open-loop metrics (``run.eval_every`` on
 the validation demos) of both stages, per task. ``--readme PATH`` also puts the table between the lines
 ``<!-- memorybench-table:start -->`` and ``<!-- memorybench-table:end -->`` of that file.
 
 ``make reproduce`` may span machines or days whose ``runs/`` folder is not kept, so a row found in ``<out>.json``
-but not in ``--runs`` is kept (and named on stdout); a row found in ``--runs`` replaces it. The curves picture
+but not in ``--runs`` is kept (and named on stdout); a row found in ``--runs`` replaces it. ``--plan`` writes
+nothing and prints what ``make reproduce`` (scripts/reproduce.sh) must run for every row to be there and fresh:
+``<task> run`` (missing or stale only in ``<out>.json``), ``<task> rerun`` (a finished but stale run under
+``--runs``: moved aside first), ``random run|rerun``. The curves picture
 shows the tasks whose rows have their curves (rows written before curves were recorded have none, and are named on
 stdout); when no task has them, the existing picture is left as it is.
 """
@@ -41,6 +47,7 @@ import json
 import sys
 from pathlib import Path
 
+from sam2act_ms.data.task_ids import MEMORYBENCH_TASKS
 from sam2act_ms.utils.cli import InputError, check_input_file, check_output_dir, input_errors, make_parser
 from sam2act_ms.utils.config import load_yaml
 from sam2act_ms.utils.io import write_bytes_atomic, write_json_atomic
@@ -53,6 +60,11 @@ PAPER = {  # SAM2Act paper, Table 3 (MemoryBench success, %)
     "ReopenDrawer-v1": {"sam2act": 48, "sam2act_plus": 84},
     "PutBlockBack-v1": {"sam2act": 35, "sam2act_plus": 100},
     "RearrangeBlock-v1": {"sam2act": 82, "sam2act_plus": 99},
+}
+CODE_PARTS = {  # the code a row's numbers depend on besides its demonstrators (``stale_reasons``)
+    "model": ("sam2act_ms/models", "sam2act_ms/geometry", "configs/model"),
+    "trainer": ("trainer", "sam2act_ms/data", "configs/train"),
+    "executor": ("eval/__main__.py", "eval/rollout.py", "eval/open_loop.py", "eval/baselines.py", "tasks/planner.py"),
 }
 README_MARKERS = ("<!-- memorybench-table:start -->", "<!-- memorybench-table:end -->")
 
@@ -76,7 +88,7 @@ def closed_loop_row(results: dict | None, task: str) -> dict | None:
         if name not in ("success",):
             subgoals[name] = round(sum(bool(e["subgoals"].get(name)) for e in episodes) / len(episodes), 4)
     provenance = {"commit": None, "dirty": None, "demonstrator_versions": None, "machine": None,
-                  "test_seeds": seed_ranges([e["seed"] for e in episodes]),
+                  "evaluation_code": results.get("code"), "test_seeds": seed_ranges([e["seed"] for e in episodes]),
                   "wall_seconds": {"training": None, "evaluation": round(sum(e["seconds"] for e in episodes), 1)}}
     return {"success": summary["success_rate"], "episodes": summary["episodes"],
             "per_variation": summary["per_variation"], "subgoals": subgoals,
@@ -180,7 +192,7 @@ def collect(runs: Path, previous: dict | None = None, weights_dir: Path | None =
     for task_dir in sorted(p for p in runs.iterdir() if p.is_dir() and p.name != BASELINE):
         rows = {policy: policy_row(task_dir, task_dir.name, policy, weights_dir) for policy in POLICIES}
         found[task_dir.name] = {policy: row for policy, row in rows.items() if row is not None}
-    if not any(found.values()) and baseline is None:
+    if previous is None and not any(found.values()) and baseline is None:
         raise InputError(f"--runs {runs} holds no task with closed-loop results (<task>/eval_<policy>/none/ or "
                          f"{BASELINE}/none/)")
     for task in (baseline or {}).get("tasks", {}):
@@ -200,11 +212,75 @@ def collect(runs: Path, previous: dict | None = None, weights_dir: Path | None =
     return table, kept
 
 
+def stale_reasons(task: str, policy: str, row: dict) -> list[str]:
+    """Why ``row`` may not be what today's code would measure, [] when nothing says so: its demos came from
+    another demonstrator version, or the code of a ``CODE_PARTS`` part differs (``changed_code``) between the
+    commit that made the row (the training's for ``model`` and ``trainer``, the evaluation's for ``executor``)
+    and this checkout, or that commit was not recorded, was dirty, or is not in this clone's history."""
+    from sam2act_ms.utils.provenance import changed_code
+    from tasks.generate import demonstrator_version
+
+    provenance = row.get("provenance") or {}
+    training = {"commit": provenance.get("commit"), "dirty": provenance.get("dirty")}
+    evaluation = provenance.get("evaluation_code") or (training if policy != BASELINE else {})
+    reasons = []
+    if policy != BASELINE:
+        recorded, today = (provenance.get("demonstrator_versions") or {}).get(task), demonstrator_version(task)
+        if recorded != [today]:
+            reasons.append(f"demonstrators: its demos are of version {recorded}, today's is {today}")
+    for part, paths in CODE_PARTS.items():
+        if policy == BASELINE and part != "executor":  # no training, no network: the executor runs its poses
+            continue
+        code = evaluation if part == "executor" else training
+        if not code.get("commit"):
+            reasons.append(f"{part}: the code that made it was not recorded")
+        elif code.get("dirty") is not False:
+            reasons.append(f"{part}: made from a work tree that differed from commit {code['commit'][:7]}")
+        elif (changed := changed_code(code["commit"], paths)) is None:
+            reasons.append(f"{part}: commit {code['commit'][:7]} is not in this clone's history")
+        elif changed:
+            reasons.append(f"{part}: {', '.join(changed)} changed since {code['commit'][:7]}")
+    return reasons
+
+
+def stale_rows(table: dict) -> dict[tuple[str, str], list[str]]:
+    """{(task, policy): its ``stale_reasons``} of the rows of ``table`` that are stale."""
+    stale = {}
+    for task, rows in table.items():
+        for policy, row in rows.items():
+            if reasons := stale_reasons(task, policy, row):
+                stale[(task, policy)] = reasons
+    return stale
+
+
+def tasks_to_run(runs: Path, previous: dict | None) -> list[tuple[str, str]]:
+    """[(task or ``random``, "run" | "rerun")] that ``make reproduce`` must (re)run so that every row of the table
+    is there and fresh: "rerun" when ``runs`` holds a finished but stale row of it (its run folder was made by
+    other code and must be moved aside first), "run" when a row is missing (also a run that is not finished:
+    it resumes) or only the earlier table's copy of it is stale."""
+    try:
+        found = collect(runs)[0]
+    except InputError:  # no folder, or nothing finished in it yet
+        found = {}
+    plan = []
+    for task in (*MEMORYBENCH_TASKS, BASELINE):
+        policies = (BASELINE,) if task == BASELINE else tuple(POLICIES)
+        task_ids = MEMORYBENCH_TASKS if task == BASELINE else (task,)
+        rows_found = [(t, p, found.get(t, {}).get(p)) for t in task_ids for p in policies]
+        rows_previous = [(t, p, (previous or {}).get(t, {}).get(p)) for t in task_ids for p in policies]
+        if any(row is not None and stale_reasons(t, p, row) for t, p, row in rows_found):
+            plan.append((task, "rerun"))
+        elif any(row is None and (kept is None or stale_reasons(t, p, kept))
+                 for (t, p, row), (_, _, kept) in zip(rows_found, rows_previous)):
+            plan.append((task, "run"))
+    return plan
+
+
 def _pct(x: float | None) -> str:
     return "–" if x is None else f"{100 * x:.0f}"
 
 
-def markdown(table: dict) -> str:
+def markdown(table: dict, stale: dict[tuple[str, str], list[str]] | None = None) -> str:
     lines = ["| task | policy | success % (paper) | per variation % | closed-loop decision % (right / wrong / "
              "never) | open-loop memory decision % (chance) | open-loop median cm | training steps, minutes | "
              "commit |",
@@ -225,7 +301,8 @@ def markdown(table: dict) -> str:
             lines.append(f"| {task} | {name} | **{_pct(row['success'])}** ({successes}/{row['episodes']}) "
                          f"({paper}) | {per} | {closed} | {_pct(row['memory_decision'])} "
                          f"({chance}) | {ol.get('fine_cm_median', '–')} | {train.get('steps', '–')}, {minutes} | "
-                         f"{short_commit(row.get('provenance'))} |")
+                         f"{short_commit(row.get('provenance'))}"
+                         f"{' (stale)' if (task, policy) in (stale or {}) else ''} |")
     return "\n".join(lines) + "\n"
 
 
@@ -294,8 +371,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--readme", default=None, metavar="PATH",
                         help="also write the table between the memorybench-table start and end marker lines of "
                              "this file (e.g. README.md); default: no file")
+    parser.add_argument("--plan", action="store_true",
+                        help="write nothing; print '<task> run|rerun' per task (or 'random') whose rows are "
+                             "missing or stale, what make reproduce runs (default: off)")
     args = parser.parse_args(argv)
     out = Path(args.out)
+    if args.plan:
+        with input_errors(parser):
+            for task, action in tasks_to_run(Path(args.runs), _read(out.with_suffix(".json"))):
+                print(task, action)
+        return 0
     with input_errors(parser):
         if args.readme is not None:
             readme_with_table(Path(args.readme), "")  # the markers are checked before anything is written
@@ -303,13 +388,16 @@ def main(argv: list[str] | None = None) -> int:
             check_output_dir(args.publish_weights, "--publish-weights")
         weights_dir = None if args.publish_weights is None else Path(args.publish_weights)
         table, kept = collect(Path(args.runs), _read(out.with_suffix(".json")), weights_dir)
+    stale = stale_rows(table)
     out.parent.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out.with_suffix(".json"), table)
-    write_bytes_atomic(out.with_suffix(".md"), markdown(table).encode())
+    write_bytes_atomic(out.with_suffix(".md"), markdown(table, stale).encode())
     if args.readme is not None:
-        write_bytes_atomic(args.readme, readme_with_table(Path(args.readme), markdown(table)).encode())
+        write_bytes_atomic(args.readme, readme_with_table(Path(args.readme), markdown(table, stale)).encode())
     if kept:
         print(f"kept from the earlier {out.with_suffix('.json')} (not in {args.runs}): {', '.join(kept)}")
+    for (task, policy), reasons in stale.items():
+        print(f"stale (make reproduce runs it again): {task} {policy}: " + "; ".join(reasons))
     curves, missing = learning_curves(table)
     picture = out.with_name(out.name + "_curves.png")
     if curves:
@@ -318,7 +406,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{picture} left as it is: no task of the table has its learning curves")
     if missing:
         print(f"no learning curves (rows from before they were recorded): {', '.join(missing)}")
-    print(markdown(table))
+    print(markdown(table, stale))
     return 0
 
 

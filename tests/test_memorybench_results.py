@@ -66,11 +66,14 @@ def test_the_table_puts_both_policies_side_by_side(tmp_path, capsys):
     assert (tmp_path / "results/memorybench_cpu_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # a summary of a trainer that did not record its commit: "–"; without --publish-weights: weights null
     assert plain["provenance"]["commit"] is None and plain["weights"] is None and plus["weights"] is None
-    assert plain["provenance"]["test_seeds"] == "1000000-1000005" and md.splitlines()[2].endswith("| – |")
+    assert plain["provenance"]["test_seeds"] == "1000000-1000005" and md.splitlines()[2].endswith("| – (stale) |")
 
 
-def test_rows_whose_runs_are_gone_are_kept_and_the_random_baseline_joins_the_table(tmp_path, capsys):
-    """runs/ may not survive until the next run: a rerun of one task replaces its rows and keeps the others'."""
+def test_rows_whose_runs_are_gone_are_kept_and_the_random_baseline_joins_the_table(tmp_path, capsys, monkeypatch):
+    """runs/ may not survive until the next run: a rerun of one task replaces its rows and keeps the others' (a
+    stale one marked so: make reproduce runs it again)."""
+    stale = {}
+    monkeypatch.setattr(memorybench, "stale_reasons", lambda task, policy, row: stale.get((task, policy), []))
     out = tmp_path / "results/memorybench_cpu"
     first = tmp_path / "runs1"
     for task in ("ReopenDrawer-v1", "PutBlockBack-v1"):
@@ -120,6 +123,40 @@ def test_rows_whose_runs_are_gone_are_kept_and_the_random_baseline_joins_the_tab
     assert memorybench.main(["--runs", str(second), "--out", str(out)]) == 0
     assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "no learning curves (rows from before they were recorded): ReopenDrawer-v1" in capsys.readouterr().out
+
+    stale[("ReopenDrawer-v1", "sam2act_plus")] = ["model: sam2act_ms/models/mvt.py changed since 0123456"]
+    assert memorybench.main(["--runs", str(second), "--out", str(out)]) == 0
+    assert json.loads(out.with_suffix(".json").read_text())["ReopenDrawer-v1"]["sam2act_plus"]["success"] == 0.5
+    row = [line for line in out.with_suffix(".md").read_text().splitlines() if "| ReopenDrawer-v1 | SAM2Act+ |" in line]
+    assert row[0].endswith("| – (stale) |")
+    assert ("stale (make reproduce runs it again): ReopenDrawer-v1 sam2act_plus: model: sam2act_ms/models/mvt.py "
+            "changed since 0123456") in capsys.readouterr().out
+    stale[("PutBlockBack-v1", "sam2act")] = ["executor: eval/rollout.py changed since 0123456"]  # a row in --runs
+    assert memorybench.main(["--runs", str(second), "--out", str(out)]) == 0
+    row = [line for line in out.with_suffix(".md").read_text().splitlines() if "| PutBlockBack-v1 | SAM2Act |" in line]
+    assert row[0].endswith("| – (stale) |")
+    assert "PutBlockBack-v1 sam2act: executor: eval/rollout.py changed" in capsys.readouterr().out
+
+
+def test_make_reproduce_runs_what_is_missing_or_stale_and_moves_stale_runs_aside(tmp_path, monkeypatch, capsys):
+    stale = {("PutBlockBack-v1", "sam2act_plus"): ["trainer: trainer/stage2.py changed since 0123456"],
+             ("RearrangeBlock-v1", "sam2act"): ["demonstrators: its demos are of version ['v6'], today's is v7"]}
+    monkeypatch.setattr(memorybench, "stale_reasons", lambda task, policy, row: stale.get((task, policy), []))
+    runs, out = tmp_path / "runs", tmp_path / "results/memorybench_cpu"
+    for task in ("ReopenDrawer-v1", "PutBlockBack-v1"):  # finished runs: fresh, and one of them stale
+        _write(runs / task / "eval_sam2act/none/results.json", _closed_loop(task, [False] * 6))
+        _write(runs / task / "eval_sam2act_plus/none/results.json", _closed_loop(task, [True] * 6))
+    previous = {"RearrangeBlock-v1": {"sam2act": {}, "sam2act_plus": {}}}  # only in the table, and stale
+    previous.update({t: {"random": {}} for t in ("ReopenDrawer-v1", "PutBlockBack-v1", "RearrangeBlock-v1")})
+    _write(out.with_suffix(".json"), previous)
+    assert memorybench.main(["--runs", str(runs), "--out", str(out), "--plan"]) == 0
+    assert capsys.readouterr().out.splitlines() == ["PutBlockBack-v1 rerun", "RearrangeBlock-v1 run"]
+    (runs / "ReopenDrawer-v1/eval_sam2act_plus").rename(tmp_path / "gone")  # an unfinished run: it resumes
+    del previous["ReopenDrawer-v1"]["random"]
+    _write(out.with_suffix(".json"), previous)
+    assert memorybench.main(["--runs", str(runs), "--out", str(out), "--plan"]) == 0
+    assert capsys.readouterr().out.splitlines() == ["ReopenDrawer-v1 run", "PutBlockBack-v1 rerun",
+                                                    "RearrangeBlock-v1 run", "random run"]
 
 
 def test_missing_runs_are_one_clear_line(tmp_path, capsys):
@@ -172,17 +209,21 @@ def test_rows_record_their_provenance_publish_their_weights_and_fill_the_readme(
     table = json.loads(out.with_suffix(".json").read_text())
     row = table[task]["sam2act_plus"]
     assert row["provenance"] == {"commit": CODE["commit"], "dirty": True, "demonstrator_versions": {task: ["v7"]},
-                                 "machine": MACHINE, "test_seeds": "1000000-1000005",
+                                 "machine": MACHINE, "evaluation_code": None, "test_seeds": "1000000-1000005",
                                  "wall_seconds": {"training": 600.0, "evaluation": 6.0}}
     path = weights / task / "sam2act_plus.safetensors"
     assert row["weights"] == {"path": str(path), "sha256": sha256_file(path)}
     assert check_published(path)["network"] == "SAM2Act+" and check_published(path)["step"] == 1000
     assert check_published(weights / task / "sam2act.safetensors")["network"] == "SAM2Act"
     md = out.with_suffix(".md").read_text()
-    assert md.count("| 0123456 (dirty) |") == 2 and "| PutBlockBack-v1 | SAM2Act |" in md
-    assert [line for line in md.splitlines() if "PutBlockBack" in line][0].endswith("| – |")  # no commit recorded
+    assert md.count("| 0123456 (dirty) (stale) |") == 2  # a dirty tree's code cannot be told
+    assert [line for line in md.splitlines() if "PutBlockBack" in line][0].endswith("| – (stale) |")  # no commit
     assert readme.read_text() == before + md + after
-    capsys.readouterr()
+    printed = capsys.readouterr().out
+    assert "PutBlockBack-v1 sam2act: demonstrators: its demos are of version None, today's is " in printed
+    assert "; model: the code that made it was not recorded; trainer: the code" in printed
+    assert f"{task} sam2act_plus: demonstrators: its demos are of version ['v7'], today's is " in printed
+    assert "model: made from a work tree that differed from commit 0123456" in printed
 
     readme.write_text("no markers\n")
     out.with_suffix(".json").unlink()
@@ -198,3 +239,50 @@ def test_rows_record_their_provenance_publish_their_weights_and_fill_the_readme(
     with pytest.raises(SystemExit):
         memorybench.main(["--runs", str(runs), "--out", str(out), "--publish-weights", str(weights)])
     assert "stage1/checkpoints/last.pt (step 3000) is not the checkpoint" in capsys.readouterr().err
+
+
+def test_changed_code_counts_code_not_comments_docstrings_or_layout(tmp_path, monkeypatch):
+    import subprocess
+
+    from sam2act_ms.utils import provenance
+
+    def git(*args):
+        return subprocess.run(["git", "-C", str(tmp_path), *args], check=True, capture_output=True, text=True).stdout
+
+    git("init", "-q")
+    (tmp_path / "pkg").mkdir()
+    (tmp_path / "pkg/a.py").write_text('"""Module."""\n\ndef f(x):\n    """Doc."""\n    return x + 1  # one\n')
+    (tmp_path / "pkg/b.yaml").write_text("size: 8\n")
+    git("add", ".")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "first")
+    commit = git("rev-parse", "HEAD").strip()
+    monkeypatch.setattr(provenance, "REPO_ROOT", tmp_path)
+    assert provenance.changed_code(commit, ("pkg",)) == []
+    (tmp_path / "pkg/a.py").write_text('"""Other words."""\ndef f(x):\n    return (x +\n            1)  # two\n')
+    assert provenance.changed_code(commit, ("pkg",)) == []  # the same code
+    (tmp_path / "pkg/a.py").write_text("def f(x):\n    return x + 2\n")
+    (tmp_path / "pkg/c.py").write_text("y = 1\n")  # new, untracked
+    assert provenance.changed_code(commit, ("pkg",)) == ["pkg/a.py", "pkg/c.py"]
+    (tmp_path / "pkg/b.yaml").write_text("size: 16\n")
+    assert provenance.changed_code(commit, ("pkg/b.yaml",)) == ["pkg/b.yaml"]
+    assert provenance.changed_code("f" * 40, ("pkg",)) is None  # not in this history
+
+
+def test_a_row_is_stale_when_its_demos_or_code_differ_from_todays(monkeypatch):
+    from tasks.generate import demonstrator_version
+
+    task, today = "ReopenDrawer-v1", demonstrator_version("ReopenDrawer-v1")
+    changes = {}
+    monkeypatch.setattr("sam2act_ms.utils.provenance.changed_code", lambda commit, paths: changes.get(paths[0], []))
+    code = {"commit": "0123456789abcdef0123456789abcdef01234567", "dirty": False}
+    row = {"provenance": {**code, "demonstrator_versions": {task: [today]}, "evaluation_code": code}}
+    assert memorybench.stale_reasons(task, "sam2act_plus", row) == []
+    changes["trainer"] = ["trainer/stage2.py"]
+    assert memorybench.stale_reasons(task, "sam2act_plus", row) == [
+        "trainer: trainer/stage2.py changed since 0123456"]
+    assert memorybench.stale_reasons(task, "random", row) == []  # the baseline has no trainer
+    changes["eval/__main__.py"] = None  # the commit is not in this clone
+    assert "executor: commit 0123456 is not in this clone's history" in memorybench.stale_reasons(task, "random", row)
+    row["provenance"]["demonstrator_versions"] = {task: ["0000000000000000"]}
+    assert memorybench.stale_reasons(task, "sam2act", row)[0] == (
+        f"demonstrators: its demos are of version ['0000000000000000'], today's is {today}")

@@ -101,10 +101,34 @@ def assert_same_weights(a: dict[str, torch.Tensor], b: dict[str, torch.Tensor]) 
 
 @pytest.fixture(scope="module")
 def straight_run(memorybench_demos, tmp_path_factory):
-    """4 uninterrupted stage-1 steps."""
+    """4 uninterrupted stage-1 steps (at the process's thread count)."""
     run_dir = tmp_path_factory.mktemp("stage1") / "straight"
     summary = stage1.train(stage1_config(memorybench_demos, run_dir, 4))
     return run_dir, summary
+
+
+@pytest.fixture(scope="module")
+def straight_runs(memorybench_demos, tmp_path_factory):
+    """threads -> the run dir of 4 uninterrupted stage-1 steps at that many intra-op threads (made once)."""
+    made: dict[int, Path] = {}
+
+    def at(threads: int) -> Path:
+        if threads not in made:
+            made[threads] = tmp_path_factory.mktemp(f"stage1_{threads}_threads") / "straight"
+            stage1.train(stage1_config(memorybench_demos, made[threads], 4))
+        return made[threads]
+
+    return at
+
+
+@pytest.fixture(params=[1, 2], ids=["1_thread", "2_threads"])
+def threads(request):
+    """Run the test with this many intra-op threads (``make test`` gives each pytest worker one): a resume must be
+    bit-identical at any thread count, as long as the resumed run uses the same count as the uninterrupted one."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(request.param)
+    yield request.param
+    torch.set_num_threads(before)
 
 
 def test_stage1_writes_checkpoints_metrics_images_and_summary(straight_run):
@@ -123,9 +147,9 @@ def test_stage1_writes_checkpoints_metrics_images_and_summary(straight_run):
     assert {"train/loss", "train/coarse_heatmap", "train/rot_x", "train/lr"} <= set(events.Tags()["scalars"])
 
 
-def test_run_resumed_after_a_crash_equals_an_uninterrupted_one(straight_run, memorybench_demos, tmp_path,
-                                                              monkeypatch):
-    straight, _ = straight_run
+def test_run_resumed_after_a_crash_equals_an_uninterrupted_one(straight_runs, threads, memorybench_demos,
+                                                              tmp_path, monkeypatch):
+    straight = straight_runs(threads)
     real_batch = trainer.batch.model_batch
     monkeypatch.setattr(stage1, "model_batch", on_call(4, crash, real_batch))  # in step 4, step 3 logged
     resumed = tmp_path / "resumed"
@@ -226,9 +250,9 @@ def test_two_process_ddp_keeps_ranks_in_sync_on_different_samples(memorybench_de
     assert json.loads((tmp_path / "ddp/summary.json").read_text())["world_size"] == 2
 
 
-def test_stage2_trains_only_the_memory_and_coarse_upsampler_and_resumes(straight_run, memorybench_demos, tmp_path,
-                                                                       monkeypatch, interactive_sigint):
-    straight, _ = straight_run
+def test_stage2_trains_only_the_memory_and_coarse_upsampler_and_resumes(straight_runs, threads, memorybench_demos,
+                                                                       tmp_path, monkeypatch, interactive_sigint):
+    straight = straight_runs(threads)
     init = straight / "checkpoints/last.pt"
     summary = stage2.train(stage2_config(memorybench_demos, init, tmp_path / "s2", 3))
     assert summary["window"] == 4 and summary["steps"] == 3

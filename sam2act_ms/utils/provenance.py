@@ -4,6 +4,7 @@ Standard library only; nothing here fails: outside a git checkout the commit and
 """
 from __future__ import annotations
 
+import ast
 import functools
 import os
 import platform
@@ -31,6 +32,47 @@ def code_state() -> dict:
     commit = _git("rev-parse", "HEAD")
     status = _git("status", "--porcelain")
     return {"commit": commit.strip() if commit else None, "dirty": None if status is None else bool(status.strip())}
+
+
+def _code_text(source: bytes | None, path: str) -> str | None:
+    """What counts as a file's code: a Python file's syntax tree without its docstrings (comments, docstrings and
+    layout do not change a number), any other file's bytes; None for a file that is absent (or not Python)."""
+    if source is None or not path.endswith(".py"):
+        return None if source is None else source.decode("latin-1")
+    try:
+        tree = ast.parse(source)
+    except SyntaxError:
+        return source.decode("latin-1")
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if (isinstance(body, list) and body and isinstance(body[0], ast.Expr)
+                and isinstance(body[0].value, ast.Constant) and isinstance(body[0].value.value, str)):
+            node.body = body[1:] or [ast.Pass()]
+    return ast.dump(tree)
+
+
+def changed_code(commit: str, paths: tuple[str, ...]) -> list[str] | None:
+    """The files under ``paths`` (relative to the repository) whose code (``_code_text``) differs between
+    ``commit`` and the work tree, added and deleted ones included, sorted; None when that cannot be told (no git,
+    or ``commit`` is not in this checkout's history, as in a shallow clone)."""
+    if _git("cat-file", "-e", f"{commit}^{{commit}}") is None:
+        return None
+    listed = _git("diff", "--name-only", "--no-renames", commit, "--", *paths)
+    untracked = _git("ls-files", "--others", "--exclude-standard", "--", *paths)
+    if listed is None or untracked is None:
+        return None
+    changed = []
+    for path in sorted(set(listed.split()) | set(untracked.split())):
+        try:
+            then = subprocess.run(["git", "-C", str(REPO_ROOT), "show", f"{commit}:{path}"], capture_output=True,
+                                  timeout=30)
+        except (OSError, subprocess.SubprocessError):
+            return None
+        now = REPO_ROOT / path
+        if (_code_text(then.stdout if then.returncode == 0 else None, path)
+                != _code_text(now.read_bytes() if now.is_file() else None, path)):
+            changed.append(path)
+    return changed
 
 
 def machine() -> dict:
