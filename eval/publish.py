@@ -12,33 +12,11 @@ evaluate the file directly.
 """
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
 from sam2act_ms.utils.cli import InputError, check_input_file, check_output_file, input_errors, make_parser
 from sam2act_ms.utils.provenance import code_state
-
-
-def trained_demonstrators(state: dict) -> dict[str, list[str]] | None:
-    """The demonstrator versions of the demos ``state`` (a checkpoint record) trained on: as the checkpoint records
-    them, else (a checkpoint from before they were recorded) read from the episodes of its replay
-    (``config.data.replay``) when that replay still holds the same demos (the same digest); else None."""
-    from sam2act_ms.data.replay import RECORD_NAME, demonstrator_versions
-
-    data = state.get("data", {})
-    if "demonstrator_versions" in data:
-        return data["demonstrator_versions"]
-    replay = Path(((state.get("config") or {}).get("data") or {}).get("replay", "")) / RECORD_NAME
-    if not replay.is_file():
-        return None
-    record = json.loads(replay.read_text())
-    if record.get("digest") != data.get("replay_digest"):
-        return None
-    try:
-        return demonstrator_versions(record)
-    except FileNotFoundError:
-        return None
 
 
 def publish(checkpoint: str | Path, out: str | Path) -> dict:
@@ -57,7 +35,7 @@ def publish_state(state: dict, out: str | Path) -> dict:
     from sam2act_ms.models.published import write_published
 
     provenance = {"code": {"training": state.get("code"), "publishing": code_state()},
-                  "demonstrator_versions": trained_demonstrators(state)}
+                  "demonstrator_versions": state.get("data", {}).get("demonstrator_versions")}
     return write_published(state, out, provenance)
 
 

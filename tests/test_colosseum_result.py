@@ -142,7 +142,7 @@ def test_published_weights_are_reused_only_for_the_same_tasks_sizes_and_clean_co
 
     tasks = ["OpenDrawer-v1", "CloseBox-v1"]
     weights = tmp_path / "sam2act.safetensors"
-    state = {"model": {"w": torch.zeros(2)}, "stage": "stage1", "step": 50, "model_config": {},
+    state = {"format_version": 1, "model": {"w": torch.zeros(2)}, "stage": "stage1", "step": 50, "model_config": {},
              "config": {"data": {"tasks": tasks, "episodes_per_task": 20}, "run": {"steps": 50}}}
     write_published(state, weights, {"code": {"training": {"commit": "a" * 40, "dirty": False}}})
     assert colosseum.reusable_weights(weights, tasks, 50, 20) is None

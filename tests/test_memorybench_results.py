@@ -184,7 +184,7 @@ def _trained_run(task_dir, policy: str, stage: str, step: int, saved_at: float) 
     _write(task_dir / f"{stage}/summary.json", {"steps": step, "seconds": 600.0, "steps_per_second": 1.0, "code": CODE,
                                                 "machine": MACHINE, "demonstrator_versions": {task_dir.name: ["v7"]}})
     (task_dir / f"{stage}/checkpoints").mkdir(parents=True)
-    torch.save({"stage": stage, "step": step, "saved_at": saved_at, "model": {"w": torch.arange(4.0)},
+    torch.save({"format_version": 1, "stage": stage, "step": step, "saved_at": saved_at, "model": {"w": torch.arange(4.0)},
                 "model_config": {}, "optimizer": {}, "config": {"run": {"steps": step}},
                 "data": {"tasks": [task_dir.name]}, "code": CODE}, task_dir / f"{stage}/checkpoints/last.pt")
 

@@ -40,7 +40,7 @@ def build(network: str) -> tuple[SAM2ActPolicy | SAM2ActPlus, dict]:
 def write_checkpoint(path: Path, network: str) -> SAM2ActPolicy | SAM2ActPlus:
     """A trainer-style checkpoint of a fresh network at ``path`` (no training) -> the network, in eval mode."""
     model, model_config = build(network)
-    torch.save({"stage": "stage1" if network == "SAM2Act" else "stage2", "step": 7, "model_config": model_config,
+    torch.save({"format_version": 1, "stage": "stage1" if network == "SAM2Act" else "stage2", "step": 7, "model_config": model_config,
                 "model": model.state_dict(), "optimizer": {"state": {}, "param_groups": []},
                 "config": {"run": {"steps": 7}}, "saved_at": 1234.5, "train_seconds": 60.0, "code": CODE,
                 "data": {"tasks": ["ReopenDrawer-v1"], "image_size": 32,
@@ -106,6 +106,13 @@ def test_weights_that_differ_from_their_record_are_refused(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert exit_info.value.code == 2 and len(err) == 1
     assert err[0].startswith("python -m eval: error: ") and "sam2act.safetensors: sha256" in err[0]
+
+    publish.main(["--checkpoint", str(checkpoint), "--out", str(out)])  # intact again
+    record = json.loads(record_path(out).read_text())
+    record_path(out).write_text(json.dumps({**record, "format_version": 0}))  # a record of another layout
+    with pytest.raises(InputError, match=r"sam2act.json is of format_version 0; this code reads 1: publish the "
+                                         r"trainer checkpoint again with `python -m eval.publish`"):
+        load_policy(out)
 
     record_path(out).unlink()
     with pytest.raises(MissingInputError, match="its record sam2act.json is missing"):

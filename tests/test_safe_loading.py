@@ -118,7 +118,8 @@ def test_a_flipped_byte_in_a_tensor_is_refused_by_every_loader(tmp_path):
     """``torch.load`` reads a tensor whose bytes changed on disk as a different weight; evaluation's loader (not
     only the trainer's resume) checks the archive's CRC-32s and refuses it with one line."""
     path = tmp_path / "policy.pt"
-    torch.save({"stage": "stage1", "step": 1, "model": {"w": torch.arange(4096.0)}, "model_config": {}}, path)
+    torch.save({"format_version": 1, "stage": "stage1", "step": 1, "model": {"w": torch.arange(4096.0)},
+                "model_config": {}}, path)
     assert load_checkpoint(path)["step"] == 1
     intact = path.read_bytes()
     damage(path, "flipped")

@@ -66,13 +66,18 @@ def test_tile_lays_frames_out_row_major_and_fills_the_last_row():
     assert padded.shape == (2, 7, 3) and (padded[:, 3] == 7).all() and (padded[:, :3] == 0).all()
 
 
-def test_checkpoints_name_their_stage_and_an_unknown_one_is_refused(tmp_path):
+def test_checkpoints_name_their_stage_and_format_and_others_are_refused(tmp_path):
     path = tmp_path / "fake.pt"
-    torch.save({"stage": "stage2", "step": 1, "model": {}, "model_config": {}}, path)
+    torch.save({"format_version": 1, "stage": "stage2", "step": 1, "model": {}, "model_config": {}}, path)
     assert load_checkpoint(path)["stage"] == "stage2"
-    torch.save({"stage": "stage3", "step": 1, "model": {}, "model_config": {}}, path)
+    torch.save({"format_version": 1, "stage": "stage3", "step": 1, "model": {}, "model_config": {}}, path)
     with pytest.raises(InputError, match="unknown stage 'stage3'"):
         load_checkpoint(path)
+    for version in (None, 0, 2):
+        torch.save({"format_version": version, "stage": "stage1", "step": 1, "model": {}, "model_config": {}}, path)
+        with pytest.raises(InputError, match=rf"fake.pt is a checkpoint of format_version {version!r}; this code "
+                                             r"reads 1: train it again with `python -m trainer.stage1`"):
+            load_checkpoint(path)
 
 
 def test_model_overrides_on_the_trainer_command_line_reach_the_network():

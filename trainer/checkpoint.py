@@ -17,7 +17,7 @@ from torch import nn
 from torch.optim.lr_scheduler import LRScheduler
 
 from sam2act_ms.data.replay import demonstrator_versions
-from sam2act_ms.models.checkpoint import load_checkpoint
+from sam2act_ms.models.checkpoint import CHECKPOINT_FORMAT_VERSION, load_checkpoint
 from sam2act_ms.utils.cli import InputError, one_line
 from sam2act_ms.utils.config import to_dict
 from sam2act_ms.utils.io import atomic_path
@@ -114,7 +114,7 @@ def save_checkpoint(stage: str, step: int, config: Any, model_config: Any, model
         return
     run_dir = config.run.dir
     state = {
-        "stage": stage, "step": step, "config": to_dict(config), "model_config": to_dict(model_config),
+        "format_version": CHECKPOINT_FORMAT_VERSION, "stage": stage, "step": step, "config": to_dict(config), "model_config": to_dict(model_config),
         "data": replay_info(replay),
         "model": model.state_dict(), "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
         "rng": rng, "saved_at": time.time(), "train_seconds": train_seconds, "code": code_state(),

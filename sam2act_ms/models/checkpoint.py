@@ -2,7 +2,8 @@
 ``load_policy`` (a stage-1 record as SAM2Act, a stage-2 one as SAM2Act+, ready to act: the one way to load a policy
 from a file).
 
-A checkpoint is a ``torch.save`` dict: ``stage`` (``stage1`` | ``stage2``), ``step``, ``model_config`` (the network's
+A checkpoint is a ``torch.save`` dict: ``format_version`` (``CHECKPOINT_FORMAT_VERSION``; a file of another
+version is refused, naming how to make a new one), ``stage`` (``stage1`` | ``stage2``), ``step``, ``model_config`` (the network's
 config as a dict), ``model`` (its state dict), ``data`` (what its observations must look like: cameras, image
 size, tasks, instructions, the demos' ``demonstrator_versions``), ``code`` (the commit it was trained with) and the
 trainer's resume state (optimizer, schedule, RNG). Published weights (``sam2act_ms.models.published``: a
@@ -32,6 +33,8 @@ from .published import is_safetensors, read_published
 from .sam2act_plus import SAM2ActPlus
 
 STAGES = ("stage1", "stage2")
+CHECKPOINT_FORMAT_VERSION = 1
+"""The layout of a trainer checkpoint's record (the keys above and what they hold): raised when it changes."""
 _REFUSED = re.compile(r"GLOBAL (\S+)|WeightsUnpickler error:\s*(.+)")  # what torch names
 
 
@@ -48,6 +51,10 @@ def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") 
     missing = {"stage", "step", "model", "model_config"} - set(state) if isinstance(state, dict) else {"all"}
     if missing:
         raise InputError(f"{path} is not a sam2act-ms training checkpoint (missing {sorted(missing)})")
+    if state.get("format_version") != CHECKPOINT_FORMAT_VERSION:
+        raise InputError(f"{path} is a checkpoint of format_version {state.get('format_version')!r}; this code reads "
+                         f"{CHECKPOINT_FORMAT_VERSION}: train it again with `python -m trainer.{state['stage']}` "
+                         "(in a new run.dir)")
     if state["stage"] not in STAGES:
         raise InputError(f"{path}: unknown stage {state['stage']!r}; expected one of {list(STAGES)}")
     return state

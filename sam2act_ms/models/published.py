@@ -81,6 +81,9 @@ def check_published(path: str | Path) -> dict:
         raise InputError(f"{json_path} is not JSON ({e})") from e
     if not isinstance(record, dict) or record.get("format") != FORMAT:
         raise InputError(f"{json_path} is not the record of sam2act-ms published weights (format != {FORMAT!r})")
+    if record.get("format_version") != FORMAT_VERSION:
+        raise InputError(f"{json_path} is of format_version {record.get('format_version')!r}; this code reads "
+                         f"{FORMAT_VERSION}: publish the trainer checkpoint again with `python -m eval.publish`")
     if record.get("network") != NETWORKS.get(record.get("stage")):
         raise InputError(f"{json_path}: network {record.get('network')!r} does not go with stage "
                          f"{record.get('stage')!r}; expected one of {NETWORKS}")
