@@ -167,6 +167,7 @@ def test_both_commands_answer_a_bad_shard_in_one_line(main, argv, tmp_path, caps
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow  # two more demos generated (about 50 s): make test-slow
 def test_generate_shards_copied_together_are_the_unsharded_demos(memorybench_demos, tmp_path):
     """``memorybench_demos`` is the unsharded run: 2 ReopenDrawer-v1 seeds from 0, 64^2 cameras, obs every 20."""
     options = ["--task", TASK, "--episodes", "2", "--obs-every", "20", "--image-size", "64"]

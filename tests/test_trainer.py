@@ -195,7 +195,8 @@ def test_stop_request_checkpoints_and_the_rerun_finishes_identically(straight_ru
     assert_same_weights(weights(run_dir), weights(straight))
 
 
-@pytest.mark.parametrize("optimizer, lr_per_sample", [("adamw", 2.5e-4), ("lamb", 2.5e-3)])
+@pytest.mark.parametrize("optimizer, lr_per_sample", [  # LAMB (the paper's) in make test-slow: the same loop
+    ("adamw", 2.5e-4), pytest.param("lamb", 2.5e-3, marks=pytest.mark.slow)])
 def test_stage1_learns_the_demos(memorybench_demos, tmp_path, optimizer, lr_per_sample):
     cfg = stage1_config(memorybench_demos, tmp_path / "learn", 30, image_every=0)
     cfg = dataclasses.replace(cfg, augment=AugmentConfig(enabled=False),
