@@ -23,15 +23,17 @@ run_task() {
 }
 
 plan=$($PY -m eval.memorybench --runs "$RUNS" --out results/memorybench_cpu --plan)
-echo "make reproduce: to run: ${plan:-nothing, every row is fresh}"
-while read -r task action; do
-    [ -n "$task" ] || continue
+if [ -n "$plan" ]; then echo "make reproduce: to run: ${plan//$'\n'/, }"; else echo "make reproduce: every row is fresh"; fi
+mapfile -t steps <<< "$plan"  # an array, not a read loop: a step's commands must not read the plan from stdin
+for step in "${steps[@]}"; do
+    read -r task action <<< "$step"
+    [ -n "${task:-}" ] || continue
     if [ "$action" = rerun ]; then
         aside="runs/memorybench_stale/$task-$(date -u +%Y%m%dT%H%M%S)"
         mkdir -p runs/memorybench_stale && mv "$RUNS/$task" "$aside"
         echo "make reproduce: $RUNS/$task was made by other code: moved to $aside"
     fi
     run_task "$task"
-done <<< "$plan"
+done
 $PY -m eval.memorybench --runs "$RUNS" --out results/memorybench_cpu --publish-weights results/weights \
     --readme README.md
