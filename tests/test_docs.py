@@ -11,6 +11,8 @@ Pure text checks: no simulator, no torch.
 """
 from __future__ import annotations
 
+import json
+
 import re
 import shutil
 import subprocess
@@ -106,6 +108,12 @@ def test_the_readme_table_is_the_published_one():
     published = [line for line in RESULTS_TABLE.read_text(encoding="utf-8").splitlines() if line.startswith("|")]
     assert readme_table, "no table between the README's markers"
     assert readme_table == published, "README table differs from results/memorybench_cpu.md: rerun eval.memorybench"
+    from eval.memorybench import markdown
+
+    rendered = markdown(json.loads(RESULTS_TABLE.with_suffix(".json").read_text(encoding="utf-8"))).splitlines()
+    # the "(stale)" marks depend on the checkout's git history (a shallow clone has none): the rest on the file alone
+    assert [line.replace(" (stale) |", " |") for line in readme_table] == rendered, (
+        "README table is not what eval.memorybench renders from results/memorybench_cpu.json: rerun it")
 
 
 def test_the_readme_is_short():
