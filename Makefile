@@ -31,7 +31,7 @@ demo: setup
 		REPRO_TEST_EPISODES=$(EVAL_EPISODES) REPRO_STAGE1_STEPS=$(DEMO_STAGE1_STEPS) \
 		REPRO_STAGE2_STEPS=$(DEMO_STAGE2_STEPS) REPRO_EVAL_EVERY=400 REPRO_WORKERS=$(DEMO_WORKERS) REPRO_STAGE2_PROCS=2 \
 		bash scripts/reproduce_task.sh ReopenDrawer-v1
-	$(PY) -m eval.memorybench --runs runs/demo --out runs/demo/memorybench
+	$(PY) -m eval.memorybench runs=runs/demo out=runs/demo
 	@echo "Rollout videos of test seed 1000000, SAM2Act then SAM2Act+:"
 	@for policy in sam2act sam2act_plus; do \
 		ls runs/demo/ReopenDrawer-v1/eval_$$policy/none/ReopenDrawer-v1/seed_1000000.mp4 || exit 1; done
@@ -49,7 +49,7 @@ colosseum: setup
 	bash scripts/colosseum.sh
 
 gallery: setup
-	$(PY) -m tasks.demo_gallery --out docs
+	$(PY) -m tasks.demo_gallery out=docs
 
 bench: setup
 	$(PY) -m benchmarks.env_steps
@@ -57,7 +57,7 @@ bench: setup
 	$(PY) -m benchmarks.models
 	$(PY) -m benchmarks.variation_signature
 	@for r in data/memorybench/replay/ReopenDrawer-v1 data/demo/replay/ReopenDrawer-v1; do \
-		if [ -d $$r ]; then $(PY) -m trainer.bench --replay $$r; exit $$?; fi; \
+		if [ -d $$r ]; then $(PY) -m trainer.bench replay=$$r; exit $$?; fi; \
 	done; echo "trainer.bench: no ReopenDrawer replay yet (run make demo or make reproduce first)"
 
 clean:

@@ -1,161 +1,73 @@
 """Benchmark the SAM2Act policy: ``policy.predict`` latency at batch 1 and the training-step time at batch 8.
 
-    python -m benchmarks.models [--configs configs/model/sam2act_cpu.yaml ...] [--devices cpu cuda]
+    python -m benchmarks.models [models=[configs/model/sam2act_cpu.yaml]] [devices=[cpu,cuda]] [threads=1]
 
 Inputs are synthetic but full size: 4 RGB-D cameras at 128^2 (the MemoryBench observation), fused by
 ``predict`` itself, and a training batch of the same fused clouds. The training step is forward + loss + backward +
 AdamW step (on CPU, gradient-accumulated over micro-batches when the batch would not fit in RAM). Random
 weights; the instruction goes through the real (cached) text encoder once before timing. CUDA timings synchronise
-the device; CPU timings use the current torch thread count (``--threads`` to set it). On a
-shared machine the wall time depends on the other load, so CPU runs also report the process CPU time (summed over
-threads), which at ``--threads 1`` is close to the wall time on an idle core.
+the device; CPU timings use the current torch thread count (``threads`` sets it). On a shared machine the wall
+time depends on the other load, so CPU runs also report the process CPU time (summed over threads), which at
+``threads=1`` is close to the wall time on an idle core.
 """
 from __future__ import annotations
 
-import argparse
-import resource
-import statistics
-import time
+import sys
+from dataclasses import dataclass
 
-import torch
+from sam2act_ms.utils.cli import (InputError, at_least, check_input_file, command_name, input_errors, one_of,
+                                  parse_command, setting)
+from sam2act_ms.utils.device import DEVICES
 
-from sam2act_ms.geometry import fuse_cameras
-from tests.synthetic_scenes import TabletopScene, tabletop_observation
-
-from sam2act_ms.models.config import load_model_config
-from sam2act_ms.models.policy import build_policy, parameter_counts
-
-INSTRUCTION = "push the button, then put the block back"
+PROG = "benchmarks.models"
 
 
-def _sync(device: torch.device) -> None:
-    if device.type == "cuda":
-        torch.cuda.synchronize(device)
+@dataclass
+class ModelsBenchConfig:
+    models: list[str] = setting(factory=lambda: ["configs/model/sam2act_cpu.yaml", "configs/model/sam2act.yaml"],
+                                help="model config YAMLs timed")
+    devices: list[str] | None = setting(None, help="devices timed, each auto, cpu or cuda (null: cpu, plus cuda when available)")
+    repeats: int = setting(3, help="timed repetitions (median reported), after 1 warm-up")
+    train_batch: int = setting(8, help="samples per training step")
+    threads: int | None = setting(None, help="torch CPU threads (null: torch's choice)")
+
+    def check(self) -> None:
+        if not self.models:
+            raise InputError("models is empty; name at least one model config YAML")
+        for path in self.models:
+            check_input_file(path, "models")
+        for device in self.devices or ():
+            one_of("devices", device, DEVICES)
+        at_least("repeats", self.repeats, 1)
+        at_least("train_batch", self.train_batch, 1)
+        at_least("threads", self.threads, 1)
 
 
-def _time(fn, device: torch.device, warmup: int, repeats: int) -> tuple[float, float]:
-    """-> median wall seconds, median process CPU seconds of ``fn``."""
-    for _ in range(warmup):
-        fn()
-    wall, cpu = [], []
-    for _ in range(repeats):
-        _sync(device)
-        start, start_cpu = time.perf_counter(), time.process_time()
-        fn()
-        _sync(device)
-        wall.append(time.perf_counter() - start)
-        cpu.append(time.process_time() - start_cpu)
-    return statistics.median(wall), statistics.median(cpu)
+def main(argv: list[str] | None = None) -> int:
+    config = parse_command(PROG, __doc__, ModelsBenchConfig, argv)
+    import torch
 
+    from sam2act_ms.utils.device import resolve_device
 
-def _observation(batch: int, cameras: tuple[str, ...]) -> dict:
-    obs = tabletop_observation(batch=batch, size=128, cameras=cameras)
-    obs["agent"] = {"qpos": torch.tensor([[0.0] * 7 + [0.04, 0.04]]).expand(batch, -1).clone()}
-    return obs
+    with input_errors(command_name(PROG)):
+        devices = [resolve_device(name, "devices") for name in config.devices or ("cpu", "auto")]
+    from benchmarks.policy_timing import bench_config
 
-
-def _training_batch(policy, batch: int, device: torch.device) -> dict[str, torch.Tensor]:
-    obs = _observation(batch, policy.cfg.render.cameras)
-    points, rgb, valid = fuse_cameras(obs, policy.cfg.render.cameras)
-    lang_tokens, lang_mask = policy.instructions([INSTRUCTION] * batch)
-    scene = TabletopScene()
-    target = torch.tensor(scene.sphere_center) + torch.tensor([0.0, 0.0, scene.sphere_radius])
-    return {k: v.to(device) for k, v in {
-        "points": points, "rgb": rgb, "valid": valid,
-        "proprio": torch.tensor([[1.0, 0.04, 0.04, 1.0]]).expand(batch, -1),
-        "lang_tokens": lang_tokens, "lang_mask": lang_mask,
-        "target_pos": target.expand(batch, -1), "target_quat": torch.tensor([[0.0, 1.0, 0.0, 0.0]]).expand(batch, -1),
-        "gripper_open": torch.ones(batch, dtype=torch.long), "ignore_collision": torch.zeros(batch, dtype=torch.long),
-    }.items()}
-
-
-def _fitting_micro_batch(step_at_one, batch: int) -> int:
-    """Run one step at micro-batch 1 (the warm-up) and return the largest micro-batch whose activations fit in 70%
-    of the available RAM, judged from the process's peak memory over its memory before (the paper config needs about
-    4 GB per sample on CPU, so a batch of 8 does not fit a 24 GB machine at once)."""
-    before = _current_rss_bytes()
-    step_at_one()
-    per_sample = max(_peak_rss_bytes() - before, 1)
-    return max(1, min(batch, int(0.7 * _available_bytes() / per_sample)))
-
-
-def _peak_rss_bytes() -> int:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # Linux reports KiB
-
-
-def _current_rss_bytes() -> int:
-    with open("/proc/self/statm") as f:
-        return int(f.read().split()[1]) * resource.getpagesize()
-
-
-def _available_bytes() -> int:
-    with open("/proc/meminfo") as f:
-        for line in f:
-            if line.startswith("MemAvailable:"):
-                return int(line.split()[1]) * 1024
-    raise RuntimeError("MemAvailable missing from /proc/meminfo")
-
-
-def bench_config(path: str, device: torch.device, repeats: int, train_batch: int) -> dict[str, float]:
-    torch.manual_seed(0)
-    cfg = load_model_config(path)
-    policy = build_policy(cfg).to(device)
-    counts = parameter_counts(policy)
-
-    obs = _observation(1, cfg.render.cameras)
-    obs = {"sensor_data": {c: {k: v.to(device) for k, v in d.items()} for c, d in obs["sensor_data"].items()},
-           "sensor_param": {c: {k: v.to(device) for k, v in d.items()} for c, d in obs["sensor_param"].items()},
-           "agent": {"qpos": obs["agent"]["qpos"].to(device)}}
-    policy.reset()
-    predict = _time(lambda: policy.predict_keyframe(obs, INSTRUCTION), device, warmup=1, repeats=repeats)
-
-    batch = _training_batch(policy, train_batch, device)
-    policy.train()
-    opt = torch.optim.AdamW([p for p in policy.parameters() if p.requires_grad], lr=1e-4)
-
-    def step(micro_batch: int) -> None:
-        """One optimizer step on the whole batch, its gradient accumulated over chunks of ``micro_batch``."""
-        opt.zero_grad(set_to_none=True)
-        for start in range(0, train_batch, micro_batch):
-            chunk = {k: v[start:start + micro_batch] for k, v in batch.items()}
-            loss, _ = policy.compute_loss(chunk)
-            (loss * (len(chunk["points"]) / train_batch)).backward()
-        opt.step()
-
-    micro_batch = _fitting_micro_batch(lambda: step(1), train_batch) if device.type == "cpu" else train_batch
-    # on CPU the micro-batch probe above was the warm-up
-    train = _time(lambda: step(micro_batch), device, warmup=0 if device.type == "cpu" else 1, repeats=repeats)
-    return {"micro_batch": micro_batch, "params_M": counts["total"] / 1e6, "trainable_M": counts["trainable"] / 1e6,
-            "predict_ms": 1e3 * predict[0], "predict_cpu_ms": 1e3 * predict[1],
-            "train_step_ms": 1e3 * train[0], "train_step_cpu_ms": 1e3 * train[1]}
-
-
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--configs", nargs="+",
-                        default=["configs/model/sam2act_cpu.yaml", "configs/model/sam2act.yaml"])
-    parser.add_argument("--devices", nargs="+", default=None, help="default: cpu, plus cuda when available")
-    parser.add_argument("--repeats", type=int, default=3, help="timed repetitions (median reported), after 1 warmup")
-    parser.add_argument("--train-batch", type=int, default=8)
-    parser.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's choice)")
-    args = parser.parse_args()
-    if args.threads:
-        torch.set_num_threads(args.threads)
-    devices = args.devices or (["cpu"] + (["cuda"] if torch.cuda.is_available() else []))
-
+    if config.threads:
+        torch.set_num_threads(config.threads)
     print(f"torch {torch.__version__}, {torch.get_num_threads()} CPU threads")
     print(f"{'config':34s} {'device':6s} {'params':>9s} {'trainable':>10s} {'predict b=1 (cpu time)':>24s} "
-          f"{'train b=' + str(args.train_batch) + ' (cpu time)':>24s}")
-    for device_name in devices:
-        device = torch.device(device_name)
-        for path in args.configs:
-            r = bench_config(path, device, args.repeats, args.train_batch)
-            print(f"{path:34s} {device_name:6s} {r['params_M']:8.2f}M {r['trainable_M']:9.2f}M "
+          f"{'train b=' + str(config.train_batch) + ' (cpu time)':>24s}")
+    for device in dict.fromkeys(devices):  # cpu and auto are one device on a machine without CUDA
+        for path in config.models:
+            r = bench_config(path, device, config.repeats, config.train_batch)
+            print(f"{path:34s} {device.type:6s} {r['params_M']:8.2f}M {r['trainable_M']:9.2f}M "
                   f"{r['predict_ms']:10.0f} ms ({r['predict_cpu_ms']:6.0f} ms) "
                   f"{r['train_step_ms']:10.0f} ms ({r['train_step_cpu_ms']:6.0f} ms)"
-                  + (f"  as micro-batches of {r['micro_batch']}" if r["micro_batch"] < args.train_batch else ""),
+                  + (f"  as micro-batches of {r['micro_batch']}" if r["micro_batch"] < config.train_batch else ""),
                   flush=True)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

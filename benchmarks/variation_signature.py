@@ -1,11 +1,11 @@
 """How much of the variation a memoryless policy could read off the state it decides from.
 
-    python -m benchmarks.variation_signature [--tasks ID ...] [--seeds 8] [--seed-start 0]
-    python -m benchmarks.variation_signature --checkpoint runs/memorybench/ReopenDrawer-v1/stage1/checkpoints/last.pt \
-        --tasks ReopenDrawer-v1 --seeds 4     # closed loop: a memoryless policy's own decision states
+    python -m benchmarks.variation_signature [tasks=ReopenDrawer-v1,PutBlockBack-v1] [episodes=8] [seed_start=0]
+    python -m benchmarks.variation_signature tasks=ReopenDrawer-v1 episodes=4 \\
+        checkpoint=runs/memorybench/ReopenDrawer-v1/stage1/checkpoints/last.pt   # closed loop: its decision states
 
-For every MemoryBench task, the demonstrator runs every variation of ``--seeds`` seeds (state only); with
-``--checkpoint`` the policy runs them closed loop (``eval.rollout``) and its decision observation is the one its
+For every MemoryBench task, the demonstrator runs every variation of ``episodes`` seeds (state only); with
+``checkpoint`` the policy runs them closed loop (``eval.rollout``) and its decision observation is the one its
 first post-cue decision was predicted from (``closed_loop_decision``; episodes that never decide are counted). At the
 observation the first memory decision is predicted from (the keyframe before the first motion whose goal depends
 on the variation), it records the state a policy sees through its cameras and proprio: the pose of every object
@@ -13,7 +13,7 @@ on the variation), it records the state a policy sees through its cameras and pr
 the button) and the robot's joints. It prints, per task,
 
 * the leave-one-seed-out accuracy of a nearest-centroid classifier of the variation, next to chance, on the
-  features whose per-variation means spread by at least ``--floor`` (mm, degrees, mrad; standardized, a 1e-6
+  features whose per-variation means spread by at least ``floor`` (mm, degrees, mrad; standardized, a 1e-6
   difference would otherwise be decisive). It says whether the state carries a trace of the variation above that
   floor, the same from seed to seed: an upper bound on what a memoryless policy could use, not a prediction
   (SAM2Act used a 0.3 mm / 1 degree trace on PutBlockBack's earlier demos, not a 0.2 mm one on RearrangeBlock's);
@@ -23,103 +23,40 @@ Training seeds by default (from 0); nothing here is tuned on test seeds. Numbers
 """
 from __future__ import annotations
 
-import argparse
+import sys
+from dataclasses import dataclass
 
-import gymnasium as gym
 import numpy as np
-import torch
-from tqdm import tqdm
 
-import tasks  # noqa: F401  (registers the task pack)
-from sam2act_ms.data.episode import Keyframes
 from sam2act_ms.data.seeds import TRAIN_SEED_START
-from sam2act_ms.geometry.rotation import quaternion_to_euler_xyz
-from tasks.memorybench import MEMORYBENCH_TASKS
-from tasks.recording.recorder import DemoRecorder
-from tasks.solvers.registry import get_demonstrator
+from sam2act_ms.data.task_ids import MEMORYBENCH_TASKS
+from sam2act_ms.utils.cli import at_least, check_input_file, command_name, input_errors, one_of, parse_command, setting
+
+PROG = "benchmarks.variation_signature"
 
 
-def decision_state(traj, keyframes: Keyframes) -> int:
-    """State index of the observation the first memory decision is predicted from."""
-    decisions = np.flatnonzero(keyframes.memory_decision)
-    if not len(decisions):
-        raise ValueError(f"seed {traj.seed}: no memory decision in the demo")
-    first = int(decisions[0])
-    return 0 if first == 0 else int(keyframes.index[first - 1])
+@dataclass
+class VariationSignatureConfig:
+    tasks: list[str] = setting(factory=lambda: list(MEMORYBENCH_TASKS), help="MemoryBench tasks")
+    episodes: int = setting(8, help="seeds per task, each run in every variation (at least 2: leave-one-seed-out)")
+    seed_start: int = setting(TRAIN_SEED_START, help="first seed (training seeds by default)")
+    top: int = setting(5, help="features listed per task")
+    floor: float = setting(0.05, help="use and list only features whose per-variation means spread by this much "
+                                      "(mm, deg, mrad)")
+    checkpoint: str | None = setting(None, help="a trained (memoryless) policy: its closed-loop decision states "
+                                                "instead of the demos' (null: the demonstrators')")
+    max_keyframes: int = setting(25, help="with a checkpoint: keyframe steps per episode")
 
-
-# Objects a camera cannot tell apart (same shape and colour): compared as a set, sorted by y (as the memory-property
-# test does), so that which one is which does not count as a difference.
-LOOK_ALIKE = {"RearrangeBlock-v1": ("patch_block", "center_block")}
-
-
-def features(env_id: str, state: dict) -> dict[str, np.ndarray]:
-    """Named feature groups of one env state (``get_state_dict()`` as numpy, batch of one): every actor's position
-    (mm) and orientation (deg), every other articulation's joints (mm or mrad: drawers, the button) and the robot's
-    joints (mrad)."""
-    actors = {name: np.asarray(pose[0][:7], dtype=float) for name, pose in state.get("actors", {}).items()}
-    alike = [name for name in LOOK_ALIKE.get(env_id, ()) if name in actors]
-    for k, pose in enumerate(sorted((actors.pop(name) for name in alike), key=lambda pose: (pose[1], pose[0]))):
-        actors[f"look-alike {k} (by y)"] = pose
-    out = {}
-    for name, pose in actors.items():
-        out[f"{name} xyz mm"] = pose[:3] * 1000.0
-        out[f"{name} rot deg"] = np.degrees(quaternion_to_euler_xyz(torch.from_numpy(pose[3:7])).numpy())
-    for name, row in state.get("articulations", {}).items():
-        row = np.asarray(row[0], dtype=float)
-        dof = (len(row) - 13) // 2  # root pose (7) and velocities (6), then qpos and qvel
-        if dof > 0:
-            out["robot joints mrad" if name == "panda" else f"{name} joints"] = row[13:13 + dof] * 1000.0
-    return out
-
-
-def collect(env_id: str, seeds: list[int]) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
-    """The demonstrators' decision states: (feature groups (N, D), variation (N,), seed (N,))."""
-    env = DemoRecorder(gym.make(env_id, obs_mode="state_dict", render_backend="none", control_mode="pd_joint_pos"))
-    solve = get_demonstrator(env_id)
-    variations = env.unwrapped.NUM_VARIATIONS
-    rows: dict[str, list[np.ndarray]] = {}
-    labels, seed_of = [], []
-    for seed in tqdm(seeds, desc=env_id, unit="seed"):
-        for v in range(variations):
-            if not solve(env, seed, v):
-                continue
-            traj = env.trajectory()
-            t = decision_state(traj, Keyframes.from_trajectory(traj))
-            for name, value in features(env_id, traj.state(t)).items():
-                rows.setdefault(name, []).append(value)
-            labels.append(v)
-            seed_of.append(seed)
-    env.close()
-    return {k: np.stack(v) for k, v in rows.items()}, np.asarray(labels), np.asarray(seed_of)
-
-
-def collect_closed_loop(env_id: str, seeds: list[int], checkpoint: str,
-                        max_keyframes: int) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, dict]:
-    """A trained policy's closed-loop decision states (the observation its first post-cue decision was predicted
-    from, ``eval.rollout.closed_loop_decision``): (feature groups, variation, seed, {outcome: count}). Episodes
-    that never reach a decision are counted, not used."""
-    from eval.rollout import Rollout
-    from sam2act_ms.models.checkpoint import load_policy
-
-    policy, info = load_policy(checkpoint, torch.device("cpu"))
-    rollout = Rollout(env_id, int(info["data"].get("image_size", 128)))
-    rows: dict[str, list[np.ndarray]] = {}
-    labels, seed_of, outcomes = [], [], {}
-    for seed in tqdm(seeds, desc=f"{env_id} closed loop", unit="seed"):
-        for v in range(rollout.physics.unwrapped.NUM_VARIATIONS):
-            states: list[dict] = []
-            result = rollout.run(policy, seed, max_keyframes, variation=v, states=states)
-            decision = result.closed_loop_decision
-            outcomes[decision["outcome"]] = outcomes.get(decision["outcome"], 0) + 1
-            if decision["step"] is None:
-                continue
-            for name, value in features(env_id, states[decision["step"] - 1]).items():
-                rows.setdefault(name, []).append(value)
-            labels.append(v)
-            seed_of.append(seed)
-    rollout.close()
-    return {k: np.stack(v) for k, v in rows.items()}, np.asarray(labels), np.asarray(seed_of), outcomes
+    def check(self) -> None:
+        for task in self.tasks:
+            one_of("tasks", task, MEMORYBENCH_TASKS)
+        at_least("episodes", self.episodes, 2)
+        at_least("seed_start", self.seed_start, 0)
+        at_least("top", self.top, 1)
+        at_least("floor", self.floor, 0)
+        at_least("max_keyframes", self.max_keyframes, 1)
+        if self.checkpoint is not None:
+            check_input_file(self.checkpoint, "checkpoint")
 
 
 def nearest_centroid_accuracy(x: np.ndarray, y: np.ndarray, groups: np.ndarray) -> float:
@@ -149,42 +86,42 @@ def feature_stats(groups: dict[str, np.ndarray], y: np.ndarray) -> list[tuple[st
     return stats
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--tasks", nargs="+", default=list(MEMORYBENCH_TASKS), choices=list(MEMORYBENCH_TASKS))
-    parser.add_argument("--seeds", type=int, default=8, help="seeds per task (at least 2)")
-    parser.add_argument("--seed-start", type=int, default=TRAIN_SEED_START)
-    parser.add_argument("--top", type=int, default=5, help="features listed per task")
-    parser.add_argument("--floor", type=float, default=0.05,
-                        help="use and list only features whose per-variation means spread by this much (mm, deg, mrad)")
-    parser.add_argument("--checkpoint", default=None,
-                        help="a trained (memoryless) policy: its closed-loop decision states instead of the demos'")
-    parser.add_argument("--max-keyframes", type=int, default=25, help="with --checkpoint: steps per episode")
-    args = parser.parse_args(argv)
-    if args.seeds < 2:
-        parser.error(f"--seeds must be at least 2 (leave-one-seed-out), got {args.seeds}")
-    seeds = list(range(args.seed_start, args.seed_start + args.seeds))
+def main(argv: list[str] | None = None) -> int:
+    config = parse_command(PROG, __doc__, VariationSignatureConfig, argv)
+    policy = None
+    if config.checkpoint is not None:
+        import torch
+
+        from sam2act_ms.models.checkpoint import load_policy
+
+        with input_errors(command_name(PROG)):
+            policy, info = load_policy(config.checkpoint, torch.device("cpu"))
+        image_size = int(info["data"].get("image_size", 128))
+    from benchmarks.decision_states import collect, collect_closed_loop
+
+    seeds = list(range(config.seed_start, config.seed_start + config.episodes))
     lines = ["| task | demos | nearest-centroid accuracy (chance) | largest per-variation differences: spread of "
              "the means / std within a variation |", "|---|---|---|---|"]
-    for env_id in args.tasks:
+    for env_id in config.tasks:
         outcomes = ""
-        if args.checkpoint:
-            groups, y, seed_of, counts = collect_closed_loop(env_id, seeds, args.checkpoint, args.max_keyframes)
+        if policy is not None:
+            groups, y, seed_of, counts = collect_closed_loop(env_id, seeds, policy, image_size, config.max_keyframes)
             outcomes = " (decisions " + ", ".join(f"{k}: {n}" for k, n in sorted(counts.items())) + ")"
         else:
             groups, y, seed_of = collect(env_id, seeds)
         if len(np.unique(seed_of)) < 2:
             lines.append(f"| {env_id} | {len(y)}{outcomes} | – (decisions on fewer than 2 seeds) | |")
             continue
-        visible = [row for row in feature_stats(groups, y) if row[2] >= args.floor]
+        visible = [row for row in feature_stats(groups, y) if row[2] >= config.floor]
         chance = 1.0 / len(np.unique(y))
         accuracy = (f"{nearest_centroid_accuracy(np.stack([row[1] for row in visible], 1), y, seed_of):.2f}"
                     if visible else "– (no feature above the floor)")
         visible.sort(key=lambda row: row[2] / (row[3] + 1e-9), reverse=True)
-        top = "; ".join(f"{name} {spread:.3g} / {within:.3g}" for name, _, spread, within in visible[:args.top])
+        top = "; ".join(f"{name} {spread:.3g} / {within:.3g}" for name, _, spread, within in visible[:config.top])
         lines.append(f"| {env_id} | {len(y)}{outcomes} | {accuracy} ({chance:.2f}) | {top} |")
     print("\n".join(lines))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

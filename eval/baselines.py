@@ -17,7 +17,7 @@ import torch
 from sam2act_ms.geometry import DEFAULT_BOUNDS, SceneBounds
 from sam2act_ms.models.protocol import KeyframePrediction
 
-NAME = "random"  # ``python -m eval --checkpoint random``
+NAME = "random"  # ``python -m eval checkpoint=random``
 TABLE_LAYER_HEIGHT = 0.4  # m above the table top
 
 

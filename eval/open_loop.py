@@ -20,93 +20,26 @@ closed loop. Per task (``overall``) and per keyframe index (the position in the 
   An episode with a marked keyframe but without these fields is refused when it is loaded.
 
 ``offline_metrics(policy, episodes)`` computes the result dict (the trainer calls it every ``run.eval_every``
-steps on ``data.eval_demos``); ``scalar_metrics`` flattens it to ``<task>/<metric>`` scalars.
+steps on ``data.eval_demos``, the episodes of ``eval.held_out_demos.load_eval_episodes``); ``scalar_metrics``
+flattens it to ``<task>/<metric>`` scalars.
 """
 from __future__ import annotations
 
 import dataclasses
 from collections import defaultdict
-from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
-import torch
 from tqdm import tqdm
 
-from sam2act_ms.data.episode import Episode, map_nested
-from sam2act_ms.data.episode_file import EPISODES_DIRNAME, iter_episodes
-from sam2act_ms.data.replay import OBS_CAMERA_KEYS, plan_episode
-from sam2act_ms.data.seeds import TEST_SEED_START, VALIDATION_SEED_START
+from eval.held_out_demos import batched_observation, chain_frames, memory_fields
+from eval.prediction import predict_step
+from sam2act_ms.data.episode import Episode
 from sam2act_ms.models.protocol import KeyframePolicy
-from sam2act_ms.utils.cli import MissingInputError
 
 THRESHOLDS_CM = (1, 2, 5)
 
 
-# --------------------------------------------------------------------------------------------------- episodes
-def chain_frames(episode: Episode) -> np.ndarray:
-    """(K,) the states whose observations are fed: state 0 and every keyframe but the last (the replay's chain,
-    ``sam2act_ms.data.replay.plan_episode``)."""
-    return plan_episode(episode, int(episode.meta.get("obs_every", 1)))[0]
-
-
-def trim_to_chain(episode: Episode, cameras: Sequence[str] | None = None) -> Episode:
-    """A copy of ``episode`` whose observations are only the chain's (and only ``cameras``, agent qpos and the
-    camera keys the policy reads, when ``cameras`` is given): what ``offline_metrics`` needs, a fraction of the
-    memory of all rendered states."""
-    chain = chain_frames(episode)
-    rows = np.searchsorted(episode.frame_index, chain)
-    rendered = rows < len(episode.frame_index)
-    rendered[rendered] = episode.frame_index[rows[rendered]] == chain[rendered]
-    if not rendered.all():
-        raise ValueError(f"{episode.trajectory.env_id} seed {episode.seed}: chain states {chain[~rendered].tolist()} "
-                         "were not rendered")
-    obs = episode.observations
-    if cameras is not None:
-        missing = [c for c in cameras if c not in obs.get("sensor_data", {})]
-        if missing:
-            raise KeyError(f"{episode.trajectory.env_id} seed {episode.seed}: cameras {missing} were not recorded; "
-                           f"the demos have {sorted(obs.get('sensor_data', {}))}")
-        tree: dict = {"agent": {"qpos": obs["agent"]["qpos"]}}
-        for group, keys in OBS_CAMERA_KEYS.items():
-            tree[group] = {cam: {k: obs[group][cam][k] for k in keys} for cam in cameras}
-        obs = tree
-    return dataclasses.replace(episode, frame_index=chain, observations=map_nested(obs, lambda x: x[rows]))
-
-
-def load_eval_episodes(root: str | Path, tasks: Sequence[str], max_episodes: int | None = None,
-                       cameras: Sequence[str] | None = None, progress: bool = False) -> list[Episode]:
-    """The committed successful episodes of every task under ``root`` (``<root>/<task>/episodes``), the first
-    ``max_episodes`` per task by seed, trimmed to their chains (``trim_to_chain``). A task without episodes raises
-    MissingInputError (a FileNotFoundError)."""
-    root = Path(root)
-    episodes: list[Episode] = []
-    for task in tasks:
-        folder = root / task / EPISODES_DIRNAME
-        if not folder.is_dir():
-            raise MissingInputError(f"{folder} does not exist; generate held-out demos with `python -m tasks.generate "
-                                    f"--task {task} --seed-start S --out {root}` (S: {VALIDATION_SEED_START} for a "
-                                    f"training run's data.eval_demos, {TEST_SEED_START} for test demos)")
-        found = 0
-        for episode in tqdm(iter_episodes(root / task), desc=f"load {task}", unit="episode", disable=not progress,
-                            total=max_episodes):
-            episodes.append(trim_to_chain(episode, cameras))
-            memory_fields(episodes[-1])  # refuse an episode whose memory-decision fields do not fit, before any step
-            found += 1
-            if max_episodes is not None and found >= max_episodes:
-                break
-        if not found:
-            raise MissingInputError(f"{folder} holds no committed successful episode")
-    return episodes
-
-
-def batched_observation(obs: Mapping[str, Any]) -> dict:
-    """A stored observation (``Episode.observation(t)``, leaves without a batch dim) -> CPU torch tensors with batch
-    dim 1, as ``env.get_obs()`` of a ManiSkill env with one sub-env returns them."""
-    return map_nested(dict(obs), lambda x: torch.as_tensor(np.asarray(x))[None])
-
-
-# --------------------------------------------------------------------------------------------------- metrics
 @dataclasses.dataclass
 class StepResult:
     """One teacher-forced step: the observation at chain position ``index``, labelled with keyframe ``index``."""
@@ -131,30 +64,6 @@ def rotation_error_deg(q_pred: np.ndarray, q_label: np.ndarray) -> float:
 NO_DECISION = "no keyframe is marked memory_decision"  # a task without a memory decision (e.g. The Colosseum's)
 
 
-def memory_fields(episode: Episode) -> tuple[np.ndarray, np.ndarray, int] | None:
-    """-> (memory_decision (K,) bool, variation anchors (V, 3), variation), or None when no keyframe is marked a
-    memory decision (``NO_DECISION``). Raises ValueError when the fields do not fit together."""
-    flags = np.asarray(episode.keyframes.memory_decision, dtype=bool)
-    if not flags.any():
-        return None
-    anchors = episode.meta.get("variation_anchors")
-    variation = episode.meta.get("variation")
-    where = f"{episode.trajectory.env_id} seed {episode.seed}"
-    if anchors is None:
-        raise ValueError(f"{where}: marks a memory decision but records no meta variation_anchors; regenerate the "
-                         "demos with tasks.generate")
-    anchors = np.asarray(anchors, dtype=np.float64)
-    if flags.shape != (len(episode.keyframes),):
-        raise ValueError(f"{where}: keyframes.memory_decision has shape {flags.shape}, expected "
-                         f"({len(episode.keyframes)},)")
-    if anchors.ndim != 2 or anchors.shape[1] != 3 or len(anchors) < 2:
-        raise ValueError(f"{where}: meta variation_anchors has shape {anchors.shape}, expected (V >= 2, 3)")
-    if variation is None or not 0 <= int(variation) < len(anchors):
-        raise ValueError(f"{where}: meta variation {variation!r} is not an index into the {len(anchors)} variation "
-                         "anchors")
-    return flags, anchors, int(variation)
-
-
 def memory_decision_correct(prediction: np.ndarray, label: np.ndarray, anchors: np.ndarray, variation: int) -> bool:
     """Whether ``prediction`` (3,) is strictly nearer ``label`` (3,) than any other variation's version of it,
     ``label + anchors[j] - anchors[variation]``."""
@@ -162,19 +71,6 @@ def memory_decision_correct(prediction: np.ndarray, label: np.ndarray, anchors: 
     distances = np.linalg.norm(versions - prediction[None], axis=-1)
     others = np.delete(distances, variation)
     return bool(distances[variation] < others.min())
-
-
-def predict_step(policy: KeyframePolicy, obs: Mapping[str, Any], instruction: str
-                 ) -> tuple[np.ndarray, np.ndarray, bool, bool, np.ndarray]:
-    """``policy.predict_keyframe`` of the first sub-env, as numpy: fine position (3,), quaternion (4,), gripper
-    open, ignore collision, coarse position (3,) (nan when the policy has no coarse point)."""
-    p = policy.predict_keyframe(obs, instruction)
-
-    def vector(x: torch.Tensor) -> np.ndarray:
-        return x[0].detach().double().cpu().numpy()
-
-    return (vector(p.position), vector(p.quaternion), bool(p.gripper_open[0]), bool(p.ignore_collision[0]),
-            vector(p.coarse_position))
 
 
 def episode_steps(policy: KeyframePolicy, episode: Episode, clear_memory_at_decision: bool = False
@@ -304,6 +200,3 @@ def scalar_metrics(result: Mapping[str, Any]) -> dict[str, float]:
     return out
 
 
-__all__ = ["NO_DECISION", "THRESHOLDS_CM", "StepResult", "batched_observation", "chain_frames", "episode_steps",
-           "load_eval_episodes", "memory_decision_correct", "memory_fields", "offline_metrics", "rotation_error_deg",
-           "scalar_metrics", "summarize_steps", "trim_to_chain"]

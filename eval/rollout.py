@@ -20,8 +20,8 @@ import numpy as np
 import sapien
 import torch
 
-import tasks  # noqa: F401  (registers the task pack)
-from eval.open_loop import predict_step
+import tasks.envs  # noqa: F401  (registers the task pack)
+from eval.prediction import predict_step
 from eval.video import EpisodeVideo, Prediction
 from sam2act_ms.data.episode import map_nested
 from sam2act_ms.models.protocol import KeyframePolicy

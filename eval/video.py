@@ -1,4 +1,5 @@
-"""Rollout videos: what the policy did in one closed-loop episode, as an H.264 MP4 (``python -m eval --video``).
+"""Rollout videos: what the policy did in one closed-loop episode, as an H.264 MP4 (``python -m eval``'s
+``video=true``, the default).
 
 The frames show the front camera (or all cameras tiled) scaled up by a whole factor, with a text band below:
 

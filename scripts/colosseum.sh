@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The Colosseum result (make colosseum): one multi-task stage-1 SAM2Act trained on the unperturbed demos of the
 # chosen suite tasks, evaluated closed loop under none, every factor that applies to each task, and all, beside the
-# random-pose baseline under none; then python -m eval.colosseum --write publishes results/colosseum_cpu.{json,md,png}.
+# random-pose baseline under none; then python -m eval.colosseum out=... publishes results/colosseum_cpu.{json,md,png}.
 #   bash scripts/colosseum.sh
 # Every step resumes or skips what is done (tasks.generate, trainer.stage1 and eval resume), so the script can be
 # stopped and run again. Sizes and places come from the environment, with CPU defaults:
@@ -20,13 +20,12 @@ TASKS_DEFAULT+=" SlideBlockToColorTarget-v1 ReachAndDrag-v1 PlaceWineAtRackLocat
 read -r -a TASKS <<< "${COLOSSEUM_TASKS-$TASKS_DEFAULT}"
 read -r -a SETTINGS <<< "${COLOSSEUM_SETTINGS:-}"   # default: none, every factor that applies somewhere, all
 TRAIN_EPISODES=${COLOSSEUM_TRAIN_EPISODES:-20}     # training demos per task, seeds 0..N-1, unperturbed
-# Seed ranges: sam2act_ms/data/seeds.py (VALIDATION_SEED_START 900000); the literal below is that one.
 VAL_EPISODES=${COLOSSEUM_VAL_EPISODES:-3}          # per task, the in-training open-loop metrics of every task
-EPISODES=${COLOSSEUM_EPISODES:-10}                 # test episodes per task and setting (seeds from 1000000)
+EPISODES=${COLOSSEUM_EPISODES:-10}                 # test episodes per task and setting (the test seeds, sam2act_ms/data/seeds.py)
 RANDOM_EPISODES=${COLOSSEUM_RANDOM_EPISODES:-$EPISODES}  # the random-pose baseline's, per task, under none
 STEPS=${COLOSSEUM_STEPS:-6000}
 EVAL_EVERY=${COLOSSEUM_EVAL_EVERY:-1000}
-WORKERS=${COLOSSEUM_WORKERS:-1}                    # processes of tasks.generate and of python -m eval (--workers)
+WORKERS=${COLOSSEUM_WORKERS:-1}                    # processes of tasks.generate and of python -m eval (workers)
 MAX_KEYFRAMES=${COLOSSEUM_MAX_KEYFRAMES:-25}       # policy steps before an episode fails (RVT-2 / SAM2Act: 25)
 VIDEO_EPISODES=${COLOSSEUM_VIDEO_EPISODES:-1}      # filmed episodes per task and setting; 0: no videos
 CONFIG=${COLOSSEUM_CONFIG:-configs/train/stage1_cpu.yaml}
@@ -35,16 +34,18 @@ TRAIN_PROCS=${COLOSSEUM_TRAIN_PROCS:-1}            # > 1: torchrun processes (on
 RETRAIN=${COLOSSEUM_RETRAIN:-0}                    # 1: train even when the published weights match the code
 DATA=${COLOSSEUM_DATA:-data/colosseum}
 OUT=${COLOSSEUM_OUT:-runs/colosseum}
-RESULT=${COLOSSEUM_RESULT:-results/colosseum_cpu}  # writes $RESULT.json, .md, .png
+RESULT=${COLOSSEUM_RESULT:-results/colosseum_cpu.json}  # writes it and the .md and .png beside it
 WEIGHTS=${COLOSSEUM_WEIGHTS:-results/weights/colosseum/sam2act.safetensors}
 
 say() { echo "[colosseum] $*"; }
+VALIDATION_SEED_START=$($PY -c "import sam2act_ms.data.seeds as seeds; print(seeds.VALIDATION_SEED_START)")
 
 # What to evaluate, from the tasks' Colosseum configs; this also checks the task and setting names, before any
 # heavy work.
+TASK_LIST=$(IFS=,; echo "${TASKS[*]}")
 SETTINGS_ARGS=()
-if [ "${#SETTINGS[@]}" -gt 0 ]; then SETTINGS_ARGS=(--settings "${SETTINGS[@]}"); fi
-if ! PLAN=$($PY -m eval.colosseum --plan --tasks "${TASKS[@]}" ${SETTINGS_ARGS[@]+"${SETTINGS_ARGS[@]}"}); then
+if [ "${#SETTINGS[@]}" -gt 0 ]; then SETTINGS_ARGS=(settings="$(IFS=,; echo "${SETTINGS[*]}")"); fi
+if ! PLAN=$($PY -m eval.colosseum plan=true tasks="$TASK_LIST" ${SETTINGS_ARGS[@]+"${SETTINGS_ARGS[@]}"}); then
     echo "scripts/colosseum.sh: COLOSSEUM_TASKS='${TASKS[*]}' / COLOSSEUM_SETTINGS='${SETTINGS[*]}' refused" \
          "(the reason is above)" >&2
     exit 2
@@ -69,8 +70,8 @@ minutes() { awk -v s="${SPENT[$1]}" 'BEGIN { printf "%.1f", s / 60 }'; }
 
 REUSE=0
 if [ "$RETRAIN" != 1 ] && [ -f "$WEIGHTS" ]; then
-    if $PY -m eval.colosseum --reusable "$WEIGHTS" --tasks "${TASKS[@]}" --steps "$STEPS" \
-            --train-episodes "$TRAIN_EPISODES"; then
+    if $PY -m eval.colosseum reusable="$WEIGHTS" tasks="$TASK_LIST" steps="$STEPS" \
+            train_episodes="$TRAIN_EPISODES"; then
         REUSE=1
         say "evaluating the published $WEIGHTS: no demos, no training (COLOSSEUM_RETRAIN=1 trains anew)"
     fi
@@ -78,17 +79,14 @@ fi
 
 if [ "$REUSE" = 0 ]; then
     phase_start
-    for task in "${TASKS[@]}"; do
-        $PY -m tasks.generate --task "$task" --episodes "$TRAIN_EPISODES" --out "$DATA/train" --workers "$WORKERS"
-        $PY -m tasks.generate --task "$task" --episodes "$VAL_EPISODES" --seed-start 900000 --obs-every 100000 \
-            --out "$DATA/val" --workers "$WORKERS"
-    done
+    $PY -m tasks.generate tasks="$TASK_LIST" episodes="$TRAIN_EPISODES" out="$DATA/train" workers="$WORKERS"
+    $PY -m tasks.generate tasks="$TASK_LIST" episodes="$VAL_EPISODES" seed_start="$VALIDATION_SEED_START" \
+        obs_every=100000 out="$DATA/val" workers="$WORKERS"
     phase_end demos
 
     # One stage-1 run over every task: the replay draws each task equally often (data.task_uniform) and the
     # open-loop metrics are logged per task (eval/<task>/... in metrics.jsonl).
     phase_start
-    TASK_LIST=$(IFS=,; echo "${TASKS[*]}")
     STAGE1=("$PY" -m trainer.stage1)
     if [ "$TRAIN_PROCS" -gt 1 ]; then
         STAGE1=("$(dirname "$PY")/torchrun" --standalone --nproc_per_node "$TRAIN_PROCS" -m trainer.stage1)
@@ -100,27 +98,27 @@ if [ "$REUSE" = 0 ]; then
     phase_end train
     CKPT=$OUT/stage1/checkpoints/last.pt
     if [ ! -f "$WEIGHTS" ] || [ "$CKPT" -nt "$WEIGHTS" ]; then
-        $PY -m eval.publish --checkpoint "$CKPT" --out "$WEIGHTS"
+        $PY -m eval.publish checkpoint="$CKPT" out="$WEIGHTS"
     fi
 fi
 
 # Closed loop from the published weights: per setting, only on the tasks it applies to.
-VIDEO=(--video-episodes "$VIDEO_EPISODES")
-if [ "$VIDEO_EPISODES" = 0 ]; then VIDEO=(--no-video); fi
+VIDEO=(video_episodes="$VIDEO_EPISODES")
+if [ "$VIDEO_EPISODES" = 0 ]; then VIDEO=(video=false); fi
 phase_start
 for line in "${PLAN_LINES[@]}"; do
     read -r setting applies <<< "$line"
     read -r -a where <<< "$applies"
     PERTURBATION=()
-    if [ "$setting" != none ]; then PERTURBATION=(--perturbation "$setting"); fi
+    if [ "$setting" != none ]; then PERTURBATION=(perturbation="$setting"); fi
     say "$setting: ${where[*]}"
-    $PY -m eval --checkpoint "$WEIGHTS" --tasks "${where[@]}" --episodes "$EPISODES" --out "$OUT/eval" \
-        --max-keyframes "$MAX_KEYFRAMES" --workers "$WORKERS" ${PERTURBATION[@]+"${PERTURBATION[@]}"} "${VIDEO[@]}"
+    $PY -m eval checkpoint="$WEIGHTS" tasks="$(IFS=,; echo "${where[*]}")" episodes="$EPISODES" out="$OUT/eval" \
+        max_keyframes="$MAX_KEYFRAMES" workers="$WORKERS" ${PERTURBATION[@]+"${PERTURBATION[@]}"} "${VIDEO[@]}"
 done
-$PY -m eval --checkpoint random --tasks "${TASKS[@]}" --episodes "$RANDOM_EPISODES" --out "$OUT/random" \
-    --max-keyframes "$MAX_KEYFRAMES" --workers "$WORKERS" --no-video
+$PY -m eval checkpoint=random tasks="$TASK_LIST" episodes="$RANDOM_EPISODES" out="$OUT/random" \
+    max_keyframes="$MAX_KEYFRAMES" workers="$WORKERS" video=false
 phase_end eval
 
-$PY -m eval.colosseum "$OUT/eval" --write "$RESULT" --random "$OUT/random" \
-    --minutes "demos=$(minutes demos),train=$(minutes train),eval=$(minutes eval)"
-say "wrote $RESULT.json, $RESULT.md and $RESULT.png"
+$PY -m eval.colosseum results="$OUT/eval" out="$RESULT" random="$OUT/random" \
+    minutes.demos="$(minutes demos)" minutes.train="$(minutes train)" minutes.eval="$(minutes eval)"
+say "wrote $RESULT and the .md and .png beside it"

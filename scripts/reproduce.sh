@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # make reproduce: the published MemoryBench table (results/memorybench_cpu.{json,md}, README.md) at CPU scale. Runs
-# every task whose published rows are missing or stale (python -m eval.memorybench --plan: their demos, model,
+# every task whose published rows are missing or stale (python -m eval.memorybench plan=true: their demos, model,
 # trainer or executor code differs from this checkout's) with the sizes it is published with (docs/results.md), and
 # the random-pose baseline if its rows are; fresh rows are carried over without training. A finished run folder of
 # other code is moved aside to runs/memorybench_stale/ first, so its steps run again; an unfinished one resumes.
@@ -17,12 +17,12 @@ run_task() {
             REPRO_STAGE2_STEPS=1500 REPRO_STAGE2_AUGMENT=true bash scripts/reproduce_task.sh "$1" ;;
         RearrangeBlock-v1) REPRO_STAGE1_STEPS=4000 REPRO_STAGE2_STEPS=700 REPRO_STAGE2_PROCS=2 \
             REPRO_AUGMENT_YAW_DEG=0 bash scripts/reproduce_task.sh "$1" ;;
-        random) $PY -m eval --checkpoint random --tasks "${TASKS[@]}" --episodes 30 --out "$RUNS/random" ;;
+        random) $PY -m eval checkpoint=random tasks="$(IFS=,; echo "${TASKS[*]}")" episodes=30 out="$RUNS/random" ;;
         *) echo "reproduce.sh: no recipe for $1" >&2; exit 2 ;;
     esac
 }
 
-plan=$($PY -m eval.memorybench --runs "$RUNS" --out results/memorybench_cpu --plan)
+plan=$($PY -m eval.memorybench runs="$RUNS" out=results plan=true)
 if [ -n "$plan" ]; then echo "make reproduce: to run: ${plan//$'\n'/, }"; else echo "make reproduce: every row is fresh"; fi
 mapfile -t steps <<< "$plan"  # an array, not a read loop: a step's commands must not read the plan from stdin
 for step in "${steps[@]}"; do
@@ -35,5 +35,4 @@ for step in "${steps[@]}"; do
     fi
     run_task "$task"
 done
-$PY -m eval.memorybench --runs "$RUNS" --out results/memorybench_cpu --publish-weights results/weights \
-    --readme README.md
+$PY -m eval.memorybench runs="$RUNS" out=results publish_weights=results/weights readme=README.md

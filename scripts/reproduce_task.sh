@@ -12,10 +12,11 @@ OUT=${REPRO_OUT:-runs/memorybench}/$TASK
 DATA=${REPRO_DATA:-data/memorybench}
 TRAIN_EPISODES=${REPRO_TRAIN_EPISODES:-20}       # training demos, seeds 0..N-1 (stage 2 trains on all of them)
 STAGE1_EPISODES=${REPRO_STAGE1_EPISODES:-$TRAIN_EPISODES}  # stage 1 trains on the first N of them
-# Seed ranges: sam2act_ms/data/seeds.py (TRAIN_SEED_START 0, VALIDATION_SEED_START 900000, TEST_SEED_START 1000000);
-# the literals below are those.
-VAL_EPISODES=${REPRO_VAL_EPISODES:-9}            # in-training open-loop metrics, seeds from 900000
-TEST_EPISODES=${REPRO_TEST_EPISODES:-30}         # measured only: seeds from 1000000, variations cycled
+seed_start() { $PY -c "import sam2act_ms.data.seeds as seeds; print(seeds.$1)"; }  # sam2act_ms/data/seeds.py
+VALIDATION_SEED_START=$(seed_start VALIDATION_SEED_START)
+TEST_SEED_START=$(seed_start TEST_SEED_START)
+VAL_EPISODES=${REPRO_VAL_EPISODES:-9}            # in-training open-loop metrics, validation seeds
+TEST_EPISODES=${REPRO_TEST_EPISODES:-30}         # measured only: test seeds, variations cycled
 STAGE1_STEPS=${REPRO_STAGE1_STEPS:-3000}
 STAGE2_STEPS=${REPRO_STAGE2_STEPS:-1000}
 AUGMENT_YAW_DEG=${REPRO_AUGMENT_YAW_DEG:-45}     # yaw range (degrees) of the SE(3) augmentation, both stages (RVT-2: 45)
@@ -24,11 +25,11 @@ STAGE2_AUGMENT=${REPRO_STAGE2_AUGMENT:-false}    # one SE(3) draw per window (Pu
 WORKERS=${REPRO_WORKERS:-1}
 STAGE2_PROCS=${REPRO_STAGE2_PROCS:-1}            # stage-2 processes (torchrun, one thread and one window each per step)
 
-$PY -m tasks.generate --task "$TASK" --episodes "$TRAIN_EPISODES" --out "$DATA/train" --workers "$WORKERS"
-$PY -m tasks.generate --task "$TASK" --episodes "$VAL_EPISODES" --seed-start 900000 --obs-every 100000 \
-    --out "$DATA/val" --workers "$WORKERS"
-$PY -m tasks.generate --task "$TASK" --episodes "$TEST_EPISODES" --seed-start 1000000 --obs-every 100000 \
-    --out "$DATA/test" --workers "$WORKERS"
+$PY -m tasks.generate tasks="$TASK" episodes="$TRAIN_EPISODES" out="$DATA/train" workers="$WORKERS"
+$PY -m tasks.generate tasks="$TASK" episodes="$VAL_EPISODES" seed_start="$VALIDATION_SEED_START" obs_every=100000 \
+    out="$DATA/val" workers="$WORKERS"
+$PY -m tasks.generate tasks="$TASK" episodes="$TEST_EPISODES" seed_start="$TEST_SEED_START" obs_every=100000 \
+    out="$DATA/test" workers="$WORKERS"
 
 COMMON=(data.tasks="[$TASK]" data.demos="$DATA/train" data.eval_demos="$DATA/val" run.eval_every="$EVAL_EVERY")
 STAGE1_DATA=(data.replay="$DATA/replay/$TASK")
@@ -52,6 +53,6 @@ fi
 for policy in sam2act:stage1 sam2act_plus:stage2; do
     name=${policy%%:*}
     ckpt="$OUT/${policy##*:}/checkpoints/last.pt"
-    $PY -m eval.offline --checkpoint "$ckpt" --demos "$DATA/test" --tasks "$TASK" --out "$OUT/offline_$name"
-    $PY -m eval --checkpoint "$ckpt" --tasks "$TASK" --episodes "$TEST_EPISODES" --out "$OUT/eval_$name"
+    $PY -m eval.offline checkpoint="$ckpt" demos="$DATA/test" tasks="$TASK" out="$OUT/offline_$name"
+    $PY -m eval checkpoint="$ckpt" tasks="$TASK" episodes="$TEST_EPISODES" out="$OUT/eval_$name"
 done

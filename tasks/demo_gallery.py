@@ -1,31 +1,49 @@
 """Render one picture per task for the README: the start, the moment of the button press, and the end of a
 scripted demonstration, side by side.
 
-    python -m tasks.demo_gallery --out docs [--task ReopenDrawer-v1 ...] [--seed 0]
+    python -m tasks.demo_gallery [out=docs] [tasks=ReopenDrawer-v1,PutBlockBack-v1] [seed=0]
+
+Each task's picture is ``<out>/task_<name>.png`` (``task_reopendrawer.png`` for ReopenDrawer-v1).
 """
 from __future__ import annotations
 
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
-import cv2
-import gymnasium as gym
 import numpy as np
-from tqdm import tqdm
 
-import tasks
-from sam2act_ms.utils.cli import check_output_dir, input_errors, make_parser, non_negative_int
-from sam2act_ms.utils.image import encode_png, tile
-from sam2act_ms.utils.io import write_bytes_atomic
-from tasks.solvers.registry import get_demonstrator
-from tasks.memorybench.base import CueStateCapture
+from sam2act_ms.data.task_ids import MEMORYBENCH_TASKS
+from sam2act_ms.utils.cli import at_least, check_output_dir, parse_command, setting, some_of
+
+PROG = "tasks.demo_gallery"
+
+
+@dataclass
+class DemoGalleryConfig:
+    out: str = setting("docs", help="folder for the task_<name>.png pictures")
+    tasks: list[str] = setting(factory=lambda: list(MEMORYBENCH_TASKS), help="MemoryBench tasks to picture")
+    seed: int = setting(0, help="the demonstration's seed")
+
+    def check(self) -> None:
+        some_of("tasks", self.tasks, MEMORYBENCH_TASKS)
+        at_least("seed", self.seed, 0)
+        check_output_dir(self.out, "out")  # before the demonstrations run
 
 
 def render_task_strip(env_id: str, seed: int = 0, size: int = 384) -> np.ndarray:
     """(size, 3*size, 3) uint8 RGB: start | button press | end of the scripted demo."""
+    import cv2
+    import gymnasium as gym
+
+    import tasks.envs  # noqa: F401  (registers the task pack)
+    from sam2act_ms.utils.image import tile
+    from tasks.memorybench.base import CueStateCapture
+    from tasks.solvers.registry import get_demonstrator
+
     demo_env = CueStateCapture(gym.make(env_id, obs_mode="none", render_backend="none", control_mode="pd_joint_pos"))
     if not get_demonstrator(env_id)(demo_env, seed, None):
-        raise RuntimeError(f"the demonstrator failed on {env_id} seed {seed}; pick another --seed")
+        raise RuntimeError(f"the demonstrator failed on {env_id} seed {seed}; pick another seed")
     states = dict(demo_env.states, end=demo_env.unwrapped.get_state_dict())
     variation = int(demo_env.unwrapped.variation[0])
     demo_env.close()
@@ -44,17 +62,15 @@ def render_task_strip(env_id: str, seed: int = 0, size: int = 384) -> np.ndarray
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = make_parser("tasks.demo_gallery", __doc__)
-    parser.add_argument("--out", type=Path, default=Path("docs"), help="folder for the task_<name>.png pictures")
-    parser.add_argument("--task", nargs="*", default=list(tasks.MEMORYBENCH_TASKS), choices=list(tasks.MEMORYBENCH_TASKS),
-                        help="tasks to picture")
-    parser.add_argument("--seed", type=non_negative_int, default=0, help="the demonstration's seed")
-    args = parser.parse_args(argv)
-    with input_errors(parser):
-        check_output_dir(args.out, "--out")  # before the demonstrations run
-    for env_id in tqdm(args.task, desc="task gallery"):
-        strip = render_task_strip(env_id, args.seed)
-        path = args.out / f"task_{env_id.split('-')[0].lower()}.png"
+    config = parse_command(PROG, __doc__, DemoGalleryConfig, argv)
+    from tqdm import tqdm
+
+    from sam2act_ms.utils.image import encode_png
+    from sam2act_ms.utils.io import write_bytes_atomic
+
+    for env_id in tqdm(config.tasks, desc="task gallery"):
+        strip = render_task_strip(env_id, config.seed)
+        path = Path(config.out) / f"task_{env_id.split('-')[0].lower()}.png"
         write_bytes_atomic(path, encode_png(strip))
         print(f"wrote {path}")
     return 0

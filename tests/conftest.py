@@ -17,7 +17,9 @@ def _seed_global_rngs():
 def memorybench_demos(tmp_path_factory):
     """Real demos, small: 2 ReopenDrawer-v1 episodes and 1 PutBlockBack-v1 episode, 64^2 cameras, dense obs every
     20 states. -> the demos root (``<root>/<task>/episodes``)."""
-    from tasks.generate import EpisodeGenerator, GenerateConfig, generate
+    from tasks.generation.config import GenerateConfig
+    from tasks.generation.episode import EpisodeGenerator
+    from tasks.generation.run import generate
 
     root = tmp_path_factory.mktemp("memorybench_demos")
     for task, episodes in (("ReopenDrawer-v1", 2), ("PutBlockBack-v1", 1)):

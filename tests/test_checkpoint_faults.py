@@ -17,7 +17,7 @@ from trainer.checkpoint import checkpoint_path, read_intact, resume, save_checkp
 from trainer.config import OptimConfig
 from trainer.distributed import Dist, rank_generators
 from trainer.optim import build_optimizer, clip_and_step
-from trainer.stage1 import Stage1Config
+from trainer.config import Stage1Config
 
 CTX = Dist(0, 1, torch.device("cpu"))
 

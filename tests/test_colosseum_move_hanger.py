@@ -5,7 +5,7 @@ from __future__ import annotations
 import gymnasium as gym
 import torch
 
-import tasks  # noqa: F401  (registers the envs)
+import tasks.envs  # noqa: F401  (registers the task pack)
 from mani_skill.utils.structs.pose import Pose
 from tasks.colosseum.move_hanger import HANG_DEPTH, POLE_RADIUS
 

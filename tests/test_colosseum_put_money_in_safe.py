@@ -5,7 +5,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-import tasks  # noqa: F401  (registers the envs)
+import tasks.envs  # noqa: F401  (registers the task pack)
 from mani_skill.utils.structs.pose import Pose
 from tasks.colosseum.put_money_in_safe import MONEY_HALF, ROOM
 

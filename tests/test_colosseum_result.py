@@ -1,11 +1,10 @@
-"""The published Colosseum result (``python -m eval.colosseum <eval out> --write PREFIX``), its plan and weights
+"""The published Colosseum result (``python -m eval.colosseum results=<eval out> out=FILE.json``), its plan and weights
 checks, the paper's transcribed numbers, and ``scripts/colosseum.sh``'s check of its task names. Synthetic
 ``python -m eval`` results.json folders: no rollouts."""
 from __future__ import annotations
 
 import json
 import os
-import re
 import subprocess
 import sys
 from pathlib import Path
@@ -14,6 +13,10 @@ import cv2
 import pytest
 
 from eval import colosseum, colosseum_paper
+from eval.colosseum_plan import check_suite_tasks, evaluation_plan, reusable_weights
+from eval.colosseum_result import change_of_task_means, write_result
+from eval.records import RESULTS_FORMAT_VERSION
+from sam2act_ms.data.task_ids import COLOSSEUM_TASKS
 from sam2act_ms.utils.cli import InputError
 
 REPO = Path(__file__).resolve().parents[1]
@@ -29,15 +32,15 @@ RATES = {
 
 def write_eval(root: Path, rates: dict[str, dict[str, float]], episodes: int = 4,
                checkpoint: dict | None = None) -> Path:
-    """``<root>/<setting>/results.json`` as ``python -m eval --out root`` writes them."""
+    """``<root>/<setting>/results.json`` as ``python -m eval out=root`` writes them."""
     settings = sorted({s for per_task in rates.values() for s in per_task})
     for setting in settings:
         tasks = {t: {"episodes": episodes, "success_rate": r[setting]} for t, r in rates.items() if setting in r}
         rows = {t: [{"seed": 1_000_000 + i} for i in range(episodes)] for t in tasks}
         path = root / setting / "results.json"
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps({"checkpoint": checkpoint or CHECKPOINT, "setting": setting, "tasks": tasks,
-                                    "episodes": rows}))
+        path.write_text(json.dumps({"format_version": RESULTS_FORMAT_VERSION, "checkpoint": checkpoint or CHECKPOINT,
+                                    "setting": setting, "tasks": tasks, "episodes": rows}))
     return root
 
 
@@ -53,10 +56,10 @@ def test_the_result_has_the_schema_and_the_documented_averaging(tmp_path, capsys
     root = write_eval(tmp_path / "eval", RATES)
     write_eval(tmp_path / "random", {t: {"none": 0.0} for t in RATES}, episodes=2,
                checkpoint={"path": "random", "stage": "baseline", "step": 0, "saved_at": None})
-    prefix = tmp_path / "results" / "colosseum_cpu"
-    assert colosseum.main([str(root), "--write", str(prefix), "--random", str(tmp_path / "random"),
-                           "--minutes", "demos=1.5,train=20,eval=33.25"]) == 0
-    result = json.loads(prefix.with_suffix(".json").read_text())
+    written = tmp_path / "results" / "colosseum_cpu.json"
+    assert colosseum.main([f"results={root}", f"out={written}", f"random={tmp_path / 'random'}",
+                           "minutes.demos=1.5", "minutes.train=20", "minutes.eval=33.25"]) == 0
+    result = json.loads(written.read_text())
     assert {"tasks", "success", "episodes", "factor_change", "overall_change", "none_mean", "commit",
             "minutes"} <= set(result)
     assert set(result) - {"tasks", "success", "episodes", "factor_change", "overall_change", "none_mean", "commit",
@@ -80,21 +83,21 @@ def test_the_result_has_the_schema_and_the_documented_averaging(tmp_path, capsys
                                                 "OpenDrawer-v1": 94.7}
     assert result["paper"]["factor_change"]["rvt2"]["all"] == -77.9
     assert result["provenance"]["test_seeds"] == [1_000_000, 1_000_003]
-    md = prefix.with_suffix(".md").read_text()
+    md = written.with_suffix(".md").read_text()
     assert "| light_color | 25.0% (-50.0%) | 20.0% (n/a) | 60.0% (-25.0%) | 35.0% | -37.5% |" in md
     assert "| OpenDrawer-v1 | 80.0 (4) | 94.7 | 0.0 |" in md, "ours beside the paper's No Variations"
     assert "| light_color | -37.5 | -19.2 | +4.5 | -15.6 |" in md
-    picture = cv2.imread(str(prefix.with_suffix(".png")))
+    picture = cv2.imread(str(written.with_suffix(".png")))
     assert picture is not None and picture.ndim == 3 and min(picture.shape[:2]) > 100
     assert "| ro_color |" in capsys.readouterr().out
-    assert sorted(p.name for p in prefix.parent.iterdir()) == ["colosseum_cpu.json", "colosseum_cpu.md",
+    assert sorted(p.name for p in written.parent.iterdir()) == ["colosseum_cpu.json", "colosseum_cpu.md",
                                                                "colosseum_cpu.png"], "no temporary file left"
 
 
 def test_the_writer_refuses_a_factor_that_does_not_apply_and_names_it(tmp_path, capsys):
     root = write_eval(tmp_path / "eval", {"OpenDrawer-v1": {"none": 0.5, "mo_texture": 0.5}})
     with pytest.raises(SystemExit) as info:
-        colosseum.main([str(root), "--write", str(tmp_path / "out" / "result")])
+        colosseum.main([f"results={root}", f"out={tmp_path / 'out' / 'result.json'}"])
     assert info.value.code == 2
     err = capsys.readouterr().err
     assert "OpenDrawer-v1" in err and "mo_texture" in err and "do not apply" in err
@@ -104,34 +107,39 @@ def test_the_writer_refuses_a_factor_that_does_not_apply_and_names_it(tmp_path, 
 def test_the_writer_refuses_no_episodes_and_mixed_checkpoints(tmp_path):
     empty = write_eval(tmp_path / "empty", {"OpenDrawer-v1": {"none": 0.5}}, episodes=0)
     with pytest.raises(InputError, match=r"OpenDrawer-v1 under 'none' has 0 episodes"):
-        colosseum.write_result(empty, tmp_path / "result")
+        write_result(empty, tmp_path / "result.json")
     mixed = write_eval(tmp_path / "mixed", {"OpenDrawer-v1": {"none": 0.5}})
     write_eval(mixed, {"OpenDrawer-v1": {"light_color": 0.5}}, checkpoint={**CHECKPOINT, "step": 200})
     with pytest.raises(InputError, match="different checkpoints"):
-        colosseum.write_result(mixed, tmp_path / "result")
+        write_result(mixed, tmp_path / "result.json")
     assert not list(tmp_path.glob("result*"))
 
 
 def test_the_plan_lists_each_setting_with_the_tasks_it_applies_to():
-    plan = dict(colosseum.evaluation_plan(["OpenDrawer-v1", "BasketballInHoop-v1"]))
+    plan = dict(evaluation_plan(["OpenDrawer-v1", "BasketballInHoop-v1"]))
     assert list(plan)[0] == "none" and list(plan)[-1] == "all"
     assert plan["none"] == plan["all"] == plan["light_color"] == ["OpenDrawer-v1", "BasketballInHoop-v1"]
     assert plan["ro_color"] == plan["mo_texture"] == ["BasketballInHoop-v1"], "not on OpenDrawer"
-    assert "object_mass" not in dict(colosseum.evaluation_plan(["OpenDrawer-v1"])), "an articulated object"
-    assert colosseum.evaluation_plan(["OpenDrawer-v1"], ["none", "light_color"]) == [
+    assert "object_mass" not in dict(evaluation_plan(["OpenDrawer-v1"])), "an articulated object"
+    assert evaluation_plan(["OpenDrawer-v1"], ["none", "light_color"]) == [
         ("none", ["OpenDrawer-v1"]), ("light_color", ["OpenDrawer-v1"])]
     with pytest.raises(InputError, match="mo_texture applies to none of OpenDrawer-v1"):
-        colosseum.evaluation_plan(["OpenDrawer-v1"], ["mo_texture"])
+        evaluation_plan(["OpenDrawer-v1"], ["mo_texture"])
     with pytest.raises(InputError, match="'PutBlockBack-v1' is not a task of The Colosseum suite"):
-        colosseum.check_suite_tasks(["PutBlockBack-v1"])
+        check_suite_tasks(["PutBlockBack-v1"])
 
 
-def test_minutes_are_parsed_strictly():
-    assert colosseum.parse_minutes("eval=3,demos=1,train=2.5") == {"eval": 3.0, "demos": 1.0, "train": 2.5}
-    for bad, message in (("demos=1,train=2", "lacks eval"), ("demos=1,train=2,eval=x", "'x' is not a number"),
-                         ("demos=1,train=2,eval=3,gpu=1", "'gpu=1'"), ("demos=-1,train=2,eval=3", ">= 0")):
-        with pytest.raises(InputError, match=re.escape(message)):
-            colosseum.parse_minutes(bad)
+def test_minutes_are_all_three_phases_or_none():
+    minutes = colosseum.PhaseMinutes(demos=1.0, train=2.5, eval=3.0)
+    assert colosseum.ColosseumConfig(minutes=minutes).phase_minutes() == {"demos": 1.0, "train": 2.5, "eval": 3.0}
+    assert colosseum.ColosseumConfig().phase_minutes() is None
+    with pytest.raises(InputError, match="minutes lacks eval"):
+        colosseum.ColosseumConfig(minutes=colosseum.PhaseMinutes(demos=1.0, train=2.0)).phase_minutes()
+    with pytest.raises(InputError, match="minutes.demos must be >= 0"):
+        colosseum.ColosseumConfig(minutes=colosseum.PhaseMinutes(demos=-1.0, train=2.0, eval=3.0)).phase_minutes()
+    with pytest.raises(InputError, match="minutes.eval=inf is not a number of minutes"):
+        colosseum.ColosseumConfig(minutes=colosseum.PhaseMinutes(demos=1.0, train=2.0, eval=float("inf"))
+                                  ).phase_minutes()
 
 
 def test_published_weights_are_reused_only_for_the_same_tasks_sizes_and_clean_commit(tmp_path, monkeypatch):
@@ -145,19 +153,19 @@ def test_published_weights_are_reused_only_for_the_same_tasks_sizes_and_clean_co
     state = {"format_version": 1, "model": {"w": torch.zeros(2)}, "stage": "stage1", "step": 50, "model_config": {},
              "config": {"data": {"tasks": tasks, "episodes_per_task": 20}, "run": {"steps": 50}}}
     write_published(state, weights, {"code": {"training": {"commit": "a" * 40, "dirty": False}}})
-    assert colosseum.reusable_weights(weights, tasks, 50, 20) is None
-    assert "data.tasks" in colosseum.reusable_weights(weights, tasks[::-1], 50, 20)
-    assert "run.steps=50, not 60" in colosseum.reusable_weights(weights, tasks, 60, 20)
-    assert "data.episodes_per_task" in colosseum.reusable_weights(weights, tasks, 50, 10)
-    assert "does not exist" in colosseum.reusable_weights(tmp_path / "none.safetensors", tasks, 50, 20)
+    assert reusable_weights(weights, tasks, 50, 20) is None
+    assert "data.tasks" in reusable_weights(weights, tasks[::-1], 50, 20)
+    assert "run.steps=50, not 60" in reusable_weights(weights, tasks, 60, 20)
+    assert "data.episodes_per_task" in reusable_weights(weights, tasks, 50, 10)
+    assert "does not exist" in reusable_weights(tmp_path / "none.safetensors", tasks, 50, 20)
     monkeypatch.setattr(provenance, "code_state", lambda: {"commit": "b" * 40, "dirty": False})
-    assert "trained by commit aaaaaaa, not by bbbbbbb" in colosseum.reusable_weights(weights, tasks, 50, 20)
+    assert "trained by commit aaaaaaa, not by bbbbbbb" in reusable_weights(weights, tasks, 50, 20)
     monkeypatch.setattr(provenance, "code_state", lambda: {"commit": "a" * 40, "dirty": True})
-    assert "work tree differs" in colosseum.reusable_weights(weights, tasks, 50, 20)
+    assert "work tree differs" in reusable_weights(weights, tasks, 50, 20)
 
 
 def test_the_paper_numbers_are_the_tex_tables_and_their_arithmetic():
-    assert set(colosseum.COLOSSEUM_TASKS) <= set(colosseum_paper.ENV_IDS.values()), "every suite task is a paper task"
+    assert set(COLOSSEUM_TASKS) <= set(colosseum_paper.ENV_IDS.values()), "every suite task is a paper task"
     assert all(len(row) == len(colosseum_paper.APPENDIX_COLUMNS) for row in colosseum_paper.APPENDIX.values())
     for method, changes in colosseum_paper.FACTOR_CHANGE.items():
         assert tuple(changes) == colosseum_paper.COLUMNS
@@ -166,8 +174,8 @@ def test_the_paper_numbers_are_the_tex_tables_and_their_arithmetic():
     columns = colosseum_paper.APPENDIX_COLUMNS
     appendix = {name: dict(zip(columns, row)) for name, row in colosseum_paper.APPENDIX.items()}
     appendix = {name: {s: v for s, v in row.items() if v is not None} for name, row in appendix.items()}
-    assert colosseum.change_of_task_means(appendix, "mo_color") == pytest.approx(-1.1, abs=0.05)
-    assert colosseum.change_of_task_means(appendix, "all") == pytest.approx(-58.4, abs=0.05)
+    assert change_of_task_means(appendix, "mo_color") == pytest.approx(-1.1, abs=0.05)
+    assert change_of_task_means(appendix, "all") == pytest.approx(-58.4, abs=0.05)
     if not PAPER_TEX.is_file():
         pytest.skip(f"{PAPER_TEX} is not on this machine")
     tex = PAPER_TEX.read_text()
@@ -183,7 +191,7 @@ def test_the_paper_numbers_are_the_tex_tables_and_their_arithmetic():
 def test_the_script_refuses_a_bad_task_name_before_any_work(tmp_path):
     env = {**os.environ, "PY": sys.executable, "COLOSSEUM_TASKS": "OpenDrawer-v1 NoSuchTask-v1",
            "COLOSSEUM_DATA": str(tmp_path / "data"), "COLOSSEUM_OUT": str(tmp_path / "runs"),
-           "COLOSSEUM_RESULT": str(tmp_path / "results" / "colosseum_cpu"),
+           "COLOSSEUM_RESULT": str(tmp_path / "results" / "colosseum_cpu.json"),
            "COLOSSEUM_WEIGHTS": str(tmp_path / "weights" / "sam2act.safetensors")}
     done = subprocess.run(["bash", str(REPO / "scripts" / "colosseum.sh")], env=env, capture_output=True, text=True,
                           timeout=300)

@@ -6,7 +6,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-import tasks  # noqa: F401  (registers the envs)
+import tasks.envs  # noqa: F401  (registers the task pack)
 from mani_skill.utils.structs.pose import Pose
 
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-import tasks  # noqa: F401  (registers the envs)
+import tasks.envs  # noqa: F401  (registers the task pack)
 from mani_skill.utils.structs.pose import Pose
 from tasks.colosseum.straighten_rope import RADIUS, SEGMENTS, SPAN
 from tasks.planner import REST_QPOS

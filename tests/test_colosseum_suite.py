@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-import tasks
+import tasks.envs  # noqa: F401  (registers the task pack)
 from mani_skill.utils.structs.pose import Pose
 from tasks import COLOSSEUM_TASKS
 from tasks.perturbations import FACTORS, FactorNotApplicable, applicable_factors

@@ -8,7 +8,10 @@ import pytest
 
 from sam2act_ms.data.episode_file import episode_paths, iter_episodes
 from tasks.solvers import registry
-from tasks.generate import TEST_SEED_START, GenerateConfig, generate, main
+from sam2act_ms.data.seeds import TEST_SEED_START
+from tasks.generate import main
+from tasks.generation.config import GenerateConfig
+from tasks.generation.run import generate
 
 FAILING_TASK = "PushCube-v1"  # a ManiSkill task without a demonstrator of ours
 
@@ -17,7 +20,7 @@ def test_unknown_task_lists_the_registered_tasks(tmp_path, capsys):
     with pytest.raises(ValueError, match=r"'NoSuchTask-v9' is unknown; registered tasks: \[.*'PickCube-v1'"):
         generate(GenerateConfig(task="NoSuchTask-v9", out=str(tmp_path)))
     with pytest.raises(SystemExit) as exit_info:
-        main(["--task", "NoSuchTask-v9", "--out", str(tmp_path)])
+        main(["tasks=NoSuchTask-v9", f"out={tmp_path}"])
     assert exit_info.value.code == 2
     assert "PickCube-v1" in capsys.readouterr().err
     with pytest.raises(ValueError, match="registered with ManiSkill but has no demonstrator"):

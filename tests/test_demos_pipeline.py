@@ -21,7 +21,9 @@ from sam2act_ms.data.mcap_episode import read_episode_mcap
 from tasks.solvers.registry import get_demonstrator
 from tasks.recording.recorder import MAX_DEMO_STEPS
 from tasks.recording.render import StateRestoreError
-from tasks.generate import EpisodeGenerator, GenerateConfig, generate
+from tasks.generation.config import GenerateConfig
+from tasks.generation.episode import EpisodeGenerator
+from tasks.generation.run import generate
 
 pytestmark = pytest.mark.render
 

@@ -98,7 +98,7 @@ def test_every_relative_link_and_image_resolves(page: Path):
 
 # ---------------------------------------------------------------------------------------------- README
 def test_the_readme_table_is_the_published_one():
-    """``eval.memorybench`` writes the table to results/memorybench_cpu.md (and, with ``--readme``, between the
+    """``eval.memorybench`` writes the table to results/memorybench_cpu.md (and, with ``readme=``, between the
     README's markers): the two must not drift apart."""
     lines = README.read_text(encoding="utf-8").splitlines()
     assert lines.count(TABLE_START) == 1 and lines.count(TABLE_END) == 1, "one pair of table markers"
@@ -108,9 +108,10 @@ def test_the_readme_table_is_the_published_one():
     published = [line for line in RESULTS_TABLE.read_text(encoding="utf-8").splitlines() if line.startswith("|")]
     assert readme_table, "no table between the README's markers"
     assert readme_table == published, "README table differs from results/memorybench_cpu.md: rerun eval.memorybench"
-    from eval.memorybench import markdown
+    from eval.memorybench_report import markdown
+    from eval.memorybench_rows import read_table
 
-    rendered = markdown(json.loads(RESULTS_TABLE.with_suffix(".json").read_text(encoding="utf-8"))).splitlines()
+    rendered = markdown(read_table(RESULTS_TABLE.with_suffix(".json"))).splitlines()
     # the "(stale)" marks depend on the checkout's git history (a shallow clone has none): the rest on the file alone
     assert [line.replace(" (stale) |", " |") for line in readme_table] == rendered, (
         "README table is not what eval.memorybench renders from results/memorybench_cpu.json: rerun it")

@@ -10,6 +10,7 @@ import pytest
 import torch
 
 import eval.__main__ as eval_cli
+from eval.closed_loop import evaluate
 from eval.rollout import Rollout
 from sam2act_ms.models.checkpoint import load_policy
 from sam2act_ms.data.episode_file import iter_episodes
@@ -17,7 +18,7 @@ from sam2act_ms.models.config import ProprioConfig
 from sam2act_ms.models.inputs import make_proprio
 from sam2act_ms.models.protocol import KeyframePrediction
 from sam2act_ms.models.sam2act_plus import SAM2ActPlus
-from trainer import stage1
+from trainer import stage1_loop as stage1
 from trainer.config import DataConfig, OptimConfig, RunConfig
 
 REPO = Path(__file__).resolve().parents[1]
@@ -147,7 +148,7 @@ def checkpoint(memorybench_demos, tmp_path_factory):
 
 def test_eval_cli_writes_results_and_resumes(checkpoint, tmp_path, capsys):
     out = tmp_path / "eval"
-    argv = ["--checkpoint", str(checkpoint), "--episodes", "2", "--max-keyframes", "2", "--out", str(out)]
+    argv = [f"checkpoint={checkpoint}", "episodes=2", "max_keyframes=2", f"out={out}"]
     assert eval_cli.main(argv) == 0
     assert "| ReopenDrawer-v1 | 2 |" in capsys.readouterr().out
     report = json.loads((out / "none/results.json").read_text())
@@ -167,23 +168,22 @@ def test_eval_cli_writes_results_and_resumes(checkpoint, tmp_path, capsys):
 
 
 def test_eval_under_a_perturbation_feeds_the_colosseum_table(checkpoint, tmp_path, capsys):
-    from eval.colosseum import collect_eval_results
     from eval.colosseum import main as colosseum_main
+    from eval.colosseum_table import collect_eval_results
 
     out = tmp_path / "eval"
-    for setting in ([], ["--perturbation", "light_color"]):
-        eval_cli.main(["--checkpoint", str(checkpoint), "--episodes", "1", "--max-keyframes", "1", "--out", str(out),
-                       *setting])
+    for setting in ([], ["perturbation=light_color"]):
+        eval_cli.main([f"checkpoint={checkpoint}", "episodes=1", "max_keyframes=1", f"out={out}", *setting])
     report = json.loads((out / "light_color/results.json").read_text())
     assert report["setting"] == "light_color" and report["tasks"]["ReopenDrawer-v1"]["episodes"] == 1
     assert collect_eval_results(out) == {"ReopenDrawer-v1": {"none": 0.0, "light_color": 0.0}}
     capsys.readouterr()
-    colosseum_main([str(out)])
+    colosseum_main([f"results={out}"])
     assert "| light_color |" in capsys.readouterr().out
 
 
 def test_stage2_checkpoint_loads_as_sam2act_plus_and_bad_input_is_named(checkpoint, memorybench_demos, tmp_path):
-    from trainer import stage2
+    from trainer import stage2_loop as stage2
 
     run_dir = tmp_path / "stage2"
     stage2.train(stage2.Stage2Config(
@@ -196,6 +196,6 @@ def test_stage2_checkpoint_loads_as_sam2act_plus_and_bad_input_is_named(checkpoi
     assert info["data"]["image_size"] == 64 and info["data"]["tasks"] == ["ReopenDrawer-v1"]
     # the library's own checks (the command line's one-line errors: tests/test_cli_errors.py)
     with pytest.raises(ValueError, match="unknown perturbation\\(s\\) \\['fog'\\]"):
-        eval_cli.evaluate(str(checkpoint), None, 1, 1_000_000, 1, ["fog"], str(tmp_path))
+        evaluate(str(checkpoint), None, 1, 1_000_000, 1, ["fog"], str(tmp_path))
     with pytest.raises(FileNotFoundError, match="checkpoint not found"):
-        eval_cli.evaluate(str(tmp_path / "nope.pt"), None, 1, 1_000_000, 1, None, str(tmp_path))
+        evaluate(str(tmp_path / "nope.pt"), None, 1, 1_000_000, 1, None, str(tmp_path))

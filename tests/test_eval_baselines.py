@@ -41,5 +41,5 @@ def test_eval_random_needs_tasks(capsys):
     from eval.__main__ import main
 
     with pytest.raises(SystemExit) as e:
-        main(["--checkpoint", "random", "--episodes", "1"])
-    assert e.value.code == 2 and "--checkpoint random (the random-pose baseline) needs --tasks" in capsys.readouterr().err
+        main(["checkpoint=random", "episodes=1"])
+    assert e.value.code == 2 and "checkpoint=random (the random-pose baseline) needs tasks" in capsys.readouterr().err

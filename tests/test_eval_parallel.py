@@ -1,10 +1,9 @@
-"""Parallel and sharded runs: ``python -m eval --workers N`` commits the records one process does, a killed
-evaluation resumes without running a committed episode again, and the shards of ``python -m eval --shard K/N`` and
-``python -m tasks.generate --shard K/N``, copied into one folder, are the whole run: the command without --shard
+"""Parallel and sharded runs: ``python -m eval workers=N`` commits the records one process does, a killed
+evaluation resumes without running a committed episode again, and the shards of ``python -m eval shard=K/N`` and
+``python -m tasks.generate shard=K/N``, copied into one folder, are the whole run: the command without shard
 runs nothing again and writes the whole summary."""
 from __future__ import annotations
 
-import argparse
 import contextlib
 import json
 import os
@@ -18,9 +17,11 @@ from pathlib import Path
 import pytest
 
 import eval.__main__ as eval_cli
-from sam2act_ms.utils.cli import shard_spec
-from tasks.generate import GenerateConfig, generate
+from eval.runner import EpisodeRunner
+from sam2act_ms.utils.cli import SHARD_FORM, InputError, parse_shard
 from tasks.generate import main as generate_main
+from tasks.generation.config import GenerateConfig
+from tasks.generation.run import generate
 from test_eval import checkpoint  # noqa: F401  (the fixture: a one-step stage-1 checkpoint on ReopenDrawer-v1)
 
 REPO = Path(__file__).resolve().parents[1]
@@ -31,8 +32,8 @@ SEEDS = [1_000_000 + i for i in range(EPISODES)]
 
 def eval_argv(checkpoint: Path, out: Path, *more: str) -> list[str]:
     """Three one-keyframe episodes, the first two in the gallery, the first filmed."""
-    return ["--checkpoint", str(checkpoint), "--tasks", TASK, "--episodes", str(EPISODES), "--max-keyframes", "1",
-            "--video-episodes", "1", "--out", str(out), *more]
+    return [f"checkpoint={checkpoint}", f"tasks={TASK}", f"episodes={EPISODES}", "max_keyframes=1", "video_episodes=1",
+            f"out={out}", *more]
 
 
 def episode_results(setting: Path) -> dict[str, dict]:
@@ -57,13 +58,13 @@ def files(setting: Path) -> list[str]:
 def episodes_run(monkeypatch) -> list[int]:
     """The seeds of the episodes this process runs from now on (``EpisodeRunner.run``), in order."""
     ran: list[int] = []
-    run = eval_cli.EpisodeRunner.run
+    run = EpisodeRunner.run
 
     def counted(self, job):
         ran.append(job.seed)
         return run(self, job)
 
-    monkeypatch.setattr(eval_cli.EpisodeRunner, "run", counted)
+    monkeypatch.setattr(EpisodeRunner, "run", counted)
     return ran
 
 
@@ -77,7 +78,7 @@ def serial(checkpoint, tmp_path_factory) -> Path:  # noqa: F811
 
 def test_workers_commit_what_one_process_does(checkpoint, serial, tmp_path):  # noqa: F811
     out = tmp_path / "eval"
-    assert eval_cli.main(eval_argv(checkpoint, out, "--workers", "2")) == 0
+    assert eval_cli.main(eval_argv(checkpoint, out, "workers=2")) == 0
     parallel = out / "none"
     assert list(episode_results(serial)) == [f"seed_{seed:07d}.json" for seed in SEEDS]
     assert episode_results(parallel) == episode_results(serial)
@@ -95,7 +96,7 @@ def test_a_killed_evaluation_resumes_without_running_committed_episodes(checkpoi
     task_dir = out / "none" / TASK
     log = tmp_path / "eval.log"
     with log.open("w") as stderr:  # its own process group: the kill takes its workers too
-        process = subprocess.Popen([sys.executable, "-m", "eval", *eval_argv(checkpoint, out, "--workers", "2")],
+        process = subprocess.Popen([sys.executable, "-m", "eval", *eval_argv(checkpoint, out, "workers=2")],
                                    cwd=REPO, stdout=subprocess.DEVNULL, stderr=stderr, preexec_fn=os.setpgrp,
                                    env={**os.environ, "OMP_NUM_THREADS": "1"})
         try:
@@ -123,7 +124,7 @@ def test_shards_copied_together_are_the_whole_evaluation(checkpoint, serial, tmp
     merged = tmp_path / "merged"
     for k in (0, 1):
         out = tmp_path / f"shard_{k}"
-        assert eval_cli.main(eval_argv(checkpoint, out, "--shard", f"{k}/2")) == 0
+        assert eval_cli.main(eval_argv(checkpoint, out, f"shard={k}/2")) == 0
         setting = out / "none"
         assert not (setting / "results.json").exists() and not (setting / "results.md").exists()
         assert not (setting / f"gallery_{TASK}.png").exists()
@@ -148,33 +149,40 @@ def test_shards_copied_together_are_the_whole_evaluation(checkpoint, serial, tmp
 
 @pytest.mark.parametrize("text", ["8/8", "a/b", "0/0", "3", "-1/2", "1/2/3", "2/"])
 def test_the_shard_parser_names_the_bad_value_and_the_form(text):
-    with pytest.raises(argparse.ArgumentTypeError) as info:
-        shard_spec(text)
-    assert str(info.value) == (f"expected K/N with 0 <= K < N (K the 0-based shard index, N the number of "
-                               f"shards), e.g. 0/4, got {text!r}")
-    assert shard_spec("2/8") == (2, 8) and shard_spec("0/1") == (0, 1)
+    with pytest.raises(InputError) as info:
+        parse_shard(text)
+    assert str(info.value) == f"shard={text!r}: expected {SHARD_FORM}"
+    assert SHARD_FORM == "K/N with 0 <= K < N (K the 0-based shard index, N the number of shards), e.g. 0/4"
+    assert parse_shard("2/8") == (2, 8) and parse_shard("0/1") == (0, 1) and parse_shard(None) is None
 
 
-@pytest.mark.parametrize("main, argv", [(eval_cli.main, ["--checkpoint", "random", "--tasks", TASK]),
-                                        (generate_main, ["--task", TASK])])
-def test_both_commands_answer_a_bad_shard_in_one_line(main, argv, tmp_path, capsys):
+def test_eval_answers_a_bad_shard_in_one_line(tmp_path, capsys):
     with pytest.raises(SystemExit) as info:
-        main([*argv, "--out", str(tmp_path / "out"), "--shard", "8/8"])
+        eval_cli.main(["checkpoint=random", f"tasks={TASK}", f"out={tmp_path / 'out'}", "shard=8/8"])
     assert info.value.code == 2
-    last = capsys.readouterr().err.strip().splitlines()[-1]
-    assert last.endswith("error: argument --shard: expected K/N with 0 <= K < N (K the 0-based shard index, N the "
-                         "number of shards), e.g. 0/4, got '8/8'"), last
+    assert capsys.readouterr().err.strip().splitlines() == [
+        f"python -m eval: error: shard='8/8': expected {SHARD_FORM}"]
+    assert not (tmp_path / "out").exists()
+
+
+def test_generate_answers_a_bad_shard_in_one_line(tmp_path, capsys):
+    with pytest.raises(SystemExit) as info:
+        generate_main([f"tasks={TASK}", f"out={tmp_path / 'out'}", "shard=8/8"])
+    assert info.value.code == 2
+    assert capsys.readouterr().err.strip().splitlines() == [
+        "python -m tasks.generate: error: shard='8/8': expected K/N with 0 <= K < N (K the 0-based shard index, N "
+        "the number of shards), e.g. 0/4"]
     assert not (tmp_path / "out").exists()
 
 
 @pytest.mark.slow  # two more demos generated (about 50 s): make test-slow
 def test_generate_shards_copied_together_are_the_unsharded_demos(memorybench_demos, tmp_path):
     """``memorybench_demos`` is the unsharded run: 2 ReopenDrawer-v1 seeds from 0, 64^2 cameras, obs every 20."""
-    options = ["--task", TASK, "--episodes", "2", "--obs-every", "20", "--image-size", "64"]
+    options = [f"tasks={TASK}", "episodes=2", "obs_every=20", "image_size=64"]
     merged = tmp_path / "merged"
     for k in (0, 1):
         out = tmp_path / f"shard_{k}"
-        assert generate_main([*options, "--out", str(out), "--shard", f"{k}/2"]) == 0
+        assert generate_main([*options, f"out={out}", f"shard={k}/2"]) == 0
         assert not (out / TASK / "summary.json").exists()
         part = json.loads((out / TASK / f"summary_shard_{k}_of_2.json").read_text())
         assert (part["episodes_requested"], part["episodes_succeeded"], part["generated_now"]) == (1, 1, 1)

@@ -21,11 +21,14 @@ pa = pytest.importorskip("pyarrow")
 pd = pytest.importorskip("pandas")
 import pyarrow.parquet as pq  # noqa: E402
 
-import tasks.export_lerobot as export_lerobot  # noqa: E402
+import tasks.lerobot_dataset.export as lerobot_export  # noqa: E402
+from tasks.export_lerobot import main as export_main  # noqa: E402
+from tasks.lerobot_dataset.episodes import Renderers  # noqa: E402
+from tasks.lerobot_dataset.layout import chunk_file  # noqa: E402
 from sam2act_ms.data.episode_file import iter_episodes  # noqa: E402
 from sam2act_ms.utils.video import mp4_info  # noqa: E402
 
-STRIDE = 20  # the fixture's --obs-every: every exported state is stored, nothing is rendered
+STRIDE = 20  # the fixture's obs_every: every exported state is stored, nothing is rendered
 
 
 def demos_in_order(root):
@@ -42,7 +45,7 @@ def first_frame(path) -> np.ndarray:
 
 def test_the_export_is_a_lerobot_v3_dataset_of_the_demos(memorybench_demos, tmp_path, capsys):
     out = tmp_path / "lerobot"
-    assert export_lerobot.main(["--demos", str(memorybench_demos), "--out", str(out)]) == 0
+    assert export_main([f"demos={memorybench_demos}", f"out={out}"]) == 0
     assert "3 episodes" in capsys.readouterr().out and not (tmp_path / ".lerobot.partial").exists()
     info = json.loads((out / "meta/info.json").read_text())
     assert info["codebase_version"] == "v3.0" and info["fps"] == 1 and info["robot_type"] == "panda"
@@ -89,49 +92,49 @@ def test_the_export_is_a_lerobot_v3_dataset_of_the_demos(memorybench_demos, tmp_
             assert row[f"videos/{key}/to_timestamp"] - row[f"videos/{key}/from_timestamp"] == n / info["fps"]
         stored = demo.observation(0)["sensor_data"]["front"]["rgb"]
         assert np.abs(first_frame(out / info["video_path"].format(
-            video_key="observation.images.front", **export_lerobot.chunk_file(row["episode_index"])))
+            video_key="observation.images.front", **chunk_file(row["episode_index"])))
             .astype(float) - stored).mean() < 8
     stats = json.loads((out / "meta/stats.json").read_text())
     assert np.asarray(stats["observation.images.front"]["mean"]).shape == (3, 1, 1)
     assert stats["action"]["count"] == [info["total_frames"]] and len(stats["action"]["std"]) == 8
     # Done is done: the same demos again leave the dataset alone; other demos into it are refused.
     stamps = {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()}
-    assert export_lerobot.main(["--demos", str(memorybench_demos), "--out", str(out)]) == 0
+    assert export_main([f"demos={memorybench_demos}", f"out={out}"]) == 0
     assert {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()} == stamps
     with pytest.raises(SystemExit):
-        export_lerobot.main(["--demos", str(memorybench_demos), "--out", str(out), "--tasks", "ReopenDrawer-v1"])
+        export_main([f"demos={memorybench_demos}", f"out={out}", "tasks=ReopenDrawer-v1"])
     with pytest.raises(SystemExit):
-        export_lerobot.main(["--demos", str(memorybench_demos), "--out", str(tmp_path / "x"), "--stride", "3"])
+        export_main([f"demos={memorybench_demos}", f"out={tmp_path / 'x'}", "stride=3"])
     assert "20 Hz / 3 is not" in capsys.readouterr().err
 
 
 def test_an_interrupted_export_resumes_and_unstored_states_are_rendered_alike(memorybench_demos, tmp_path,
                                                                               monkeypatch):
     out = tmp_path / "lerobot"
-    argv = ["--demos", str(memorybench_demos), "--out", str(out), "--tasks", "ReopenDrawer-v1"]
-    real = export_lerobot.export_episode
+    argv = [f"demos={memorybench_demos}", f"out={out}", "tasks=ReopenDrawer-v1"]
+    real = lerobot_export.export_episode
 
     def second_fails(root, plan, source, *rest):
         if source.index == 1:
             raise KeyboardInterrupt
         return real(root, plan, source, *rest)
 
-    monkeypatch.setattr(export_lerobot, "export_episode", second_fails)
+    monkeypatch.setattr(lerobot_export, "export_episode", second_fails)
     with pytest.raises(KeyboardInterrupt):
-        export_lerobot.main(argv)
+        export_main(argv)
     partial = tmp_path / ".lerobot.partial"
     assert not out.exists() and (partial / ".episodes/episode_000000.json").exists()
     first = partial / "videos/observation.images.front/chunk-000/file-000.mp4"
     stamp = first.stat().st_mtime_ns
-    monkeypatch.setattr(export_lerobot, "export_episode", real)
-    assert export_lerobot.main(argv) == 0  # the committed episode is kept, the other one written
+    monkeypatch.setattr(lerobot_export, "export_episode", real)
+    assert export_main(argv) == 0  # the committed episode is kept, the other one written
     assert (out / "videos/observation.images.front/chunk-000/file-000.mp4").stat().st_mtime_ns == stamp
     assert not partial.exists() and not (out / ".episodes").exists()
     assert json.loads((out / "meta/info.json").read_text())["total_episodes"] == 2
-    # A stride finer than --obs-every renders the states the demos did not store, as the demos rendered theirs.
+    # A stride finer than obs_every renders the states the demos did not store, as the demos rendered theirs.
     episode = next(iter_episodes(memorybench_demos / "ReopenDrawer-v1"))
     unstored = dataclasses.replace(episode, frame_index=np.zeros(0, np.int64))
-    renderers = export_lerobot.Renderers()
+    renderers = Renderers()
     rendered = renderers.images(unstored, np.array([0, STRIDE]))
     renderers.close()
     for i, t in enumerate((0, STRIDE)):
@@ -145,7 +148,7 @@ def test_lerobot_loads_the_export(memorybench_demos, tmp_path):
     """Where ``lerobot`` (>= 0.4, format v3.0) is installed: its own loader reads the export, frames and videos."""
     lerobot_dataset = pytest.importorskip("lerobot.datasets.lerobot_dataset")
     out = tmp_path / "lerobot"
-    export_lerobot.main(["--demos", str(memorybench_demos), "--out", str(out)])
+    export_main([f"demos={memorybench_demos}", f"out={out}"])
     dataset = lerobot_dataset.LeRobotDataset("local/sam2act_ms", root=out)
     assert dataset.num_episodes == 3 and len(dataset) == dataset.meta.total_frames
     item = dataset[len(dataset) - 1]

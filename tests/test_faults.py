@@ -150,8 +150,8 @@ def timed(argv: list[str], log: Path) -> float:
 
 
 def generate_argv(out: Path) -> list[str]:
-    return [sys.executable, "-m", "tasks.generate", "--task", TASK, "--episodes", "2", "--out", str(out),
-            "--obs-every", "20", "--image-size", "64"]
+    return [sys.executable, "-m", "tasks.generate", f"tasks={TASK}", "episodes=2", f"out={out}", "obs_every=20",
+            "image_size=64"]
 
 
 def stage1_argv(demos: Path, replay: Path, run_dir: Path) -> list[str]:
@@ -169,8 +169,8 @@ def stage2_argv(demos: Path, replay: Path, init: Path, run_dir: Path) -> list[st
 
 
 def eval_argv(checkpoint: Path, out: Path) -> list[str]:
-    return [sys.executable, "-m", "eval", "--checkpoint", str(checkpoint), "--episodes", "2", "--max-keyframes",
-            "2", "--no-video", "--out", str(out)]
+    return [sys.executable, "-m", "eval", f"checkpoint={checkpoint}", "episodes=2", "max_keyframes=2", "video=false",
+            f"out={out}"]
 
 
 @pytest.fixture(scope="module")

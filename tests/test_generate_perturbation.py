@@ -5,12 +5,14 @@ import numpy as np
 import pytest
 
 from sam2act_ms.data.episode_file import episode_paths, load_episode
-from tasks.generate import GenerateConfig, generate, main
+from tasks.generate import main
+from tasks.generation.config import GenerateConfig
+from tasks.generation.run import generate
 
 
 def test_unknown_perturbation_is_rejected_with_the_valid_names(tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_info:
-        main(["--task", "PutBlockBack-v1", "--out", str(tmp_path), "--perturbation", "no_such_factor"])
+        main(["tasks=PutBlockBack-v1", f"out={tmp_path}", "perturbation=no_such_factor"])
     assert exit_info.value.code == 2
     assert "light_color" in capsys.readouterr().err
     assert not (tmp_path / "PutBlockBack-v1").exists()

@@ -27,7 +27,7 @@ from sam2act_ms.geometry import (
     zoom_in,
     zoom_out,
 )
-from benchmarks.renderer import reference_render
+from benchmarks.reference_renderer import reference_render
 from synthetic_scenes import TABLETOP_CAMERAS, TabletopScene, tabletop_observation
 
 TOP, FRONT, SIDE = (VIEWS.index(v) for v in ("top", "front", "side"))

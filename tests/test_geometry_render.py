@@ -7,7 +7,7 @@ import gymnasium as gym
 import pytest
 import torch
 
-import tasks  # noqa: F401  (registers the MemoryBench envs)
+import tasks.envs  # noqa: F401  (registers the task pack)
 from sam2act_ms.geometry import (
     VIEWS,
     CubeNormalizer,

@@ -48,7 +48,7 @@ assert DataConfig().tasks == ["ReopenDrawer-v1", "PutBlockBack-v1", "RearrangeBl
 
 
 def test_the_task_ids_are_the_registered_demonstrators():
-    import tasks
+    import tasks.envs  # noqa: F401  (registers the task pack)
     from sam2act_ms.data.task_ids import COLOSSEUM_TASKS, DEMONSTRATOR_TASKS, MEMORYBENCH_TASKS
     from tasks.solvers.registry import registered_demonstrators
 

@@ -5,7 +5,8 @@ import json
 
 import pytest
 
-from eval import memorybench
+from eval import memorybench, memorybench_rows
+from eval.records import RESULTS_FORMAT_VERSION
 
 
 def _write(path, data) -> None:
@@ -19,14 +20,16 @@ def _closed_loop(task: str, successes: list[bool], decision: dict | None = None)
                  "subgoals": {"closed": True, "button_pressed": True, "reopened": s, "success": s}}
                 for i, s in enumerate(successes)]
     per_variation = {str(v): sum(e["success"] for e in episodes if e["variation"] == v) / 2 for v in range(3)}
-    return {"tasks": {task: {"episodes": len(episodes), "successes": sum(successes),
+    return {"format_version": RESULTS_FORMAT_VERSION,
+            "tasks": {task: {"episodes": len(episodes), "successes": sum(successes),
                              "success_rate": sum(successes) / len(successes), "per_variation": per_variation,
                              "closed_loop_decision": decision}},
             "episodes": {task: episodes}}
 
 
 def _offline(task: str, accuracy: float) -> dict:
-    return {"tasks": {task: {"episodes": 6, "overall": {"fine_cm": {"median": 0.8, "within_2cm": 0.9},
+    return {"format_version": RESULTS_FORMAT_VERSION,
+            "tasks": {task: {"episodes": 6, "overall": {"fine_cm": {"median": 0.8, "within_2cm": 0.9},
                                                         "gripper_acc": 0.97},
                              "memory_decision": {"accuracy": accuracy, "count": 6, "chance": 0.3333}}}}
 
@@ -47,8 +50,8 @@ def test_the_table_puts_both_policies_side_by_side(tmp_path, capsys):
         {"step": 1000, f"eval/{task}/fine_cm_median": 0.8, f"eval/{task}/memory_decision": 0.33}]) + "\n")
     (runs / "PutBlockBack-v1").mkdir()  # not run yet: left out
 
-    assert memorybench.main(["--runs", str(runs), "--out", str(tmp_path / "results/memorybench_cpu")]) == 0
-    table = json.loads((tmp_path / "results/memorybench_cpu.json").read_text())
+    assert memorybench.main([f"runs={runs}", f"out={tmp_path / 'results'}"]) == 0
+    table = memorybench_rows.read_table(tmp_path / "results/memorybench_cpu.json")
     assert list(table) == [task]
     plain, plus = table[task]["sam2act"], table[task]["sam2act_plus"]
     assert plain["success"] == pytest.approx(2 / 6) and plus["success"] == 1.0 and plus["episodes"] == 6
@@ -64,7 +67,7 @@ def test_the_table_puts_both_policies_side_by_side(tmp_path, capsys):
     assert plain["training"]["curve"] == [[500, {"fine_cm_median": 3.4, "memory_decision": 0.33}],
                                           [1000, {"fine_cm_median": 0.8, "memory_decision": 0.33}]]
     assert (tmp_path / "results/memorybench_cpu_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    # a summary of a trainer that did not record its commit: "–"; without --publish-weights: weights null
+    # a summary of a trainer that did not record its commit: "–"; without publish_weights: weights null
     assert plain["provenance"]["commit"] is None and plain["weights"] is None and plus["weights"] is None
     assert plain["provenance"]["test_seeds"] == "1000000-1000005" and md.splitlines()[2].endswith("| – (stale) |")
 
@@ -73,18 +76,18 @@ def test_rows_whose_runs_are_gone_are_kept_and_the_random_baseline_joins_the_tab
     """runs/ may not survive until the next run: a rerun of one task replaces its rows and keeps the others' (a
     stale one marked so: make reproduce runs it again)."""
     stale = {}
-    monkeypatch.setattr(memorybench, "stale_reasons", lambda task, policy, row: stale.get((task, policy), []))
+    monkeypatch.setattr(memorybench_rows, "stale_reasons", lambda task, policy, row: stale.get((task, policy), []))
     out = tmp_path / "results/memorybench_cpu"
     first = tmp_path / "runs1"
     for task in ("ReopenDrawer-v1", "PutBlockBack-v1"):
         _write(first / task / "eval_sam2act/none/results.json", _closed_loop(task, [False] * 6))
         _write(first / task / "eval_sam2act_plus/none/results.json", _closed_loop(task, [True, False] * 3))
         _write(first / task / "stage1/summary.json", {"steps": 100, "seconds": 60.0, "steps_per_second": 1.7})
-    assert memorybench.main(["--runs", str(first), "--out", str(out)]) == 0
-    older = json.loads(out.with_suffix(".json").read_text())  # as written before the curves were recorded
+    assert memorybench.main([f"runs={first}", f"out={out.parent}"]) == 0
+    older = memorybench_rows.read_table(out.with_suffix(".json"))  # as written before the curves were recorded
     for rows in older.values():
         del rows["sam2act"]["training"]["curve"]
-    out.with_suffix(".json").write_text(json.dumps(older))
+    out.with_suffix(".json").write_text(json.dumps(memorybench_rows.table_document(older)))
     picture = out.with_name("memorybench_cpu_curves.png")
     picture.write_bytes(b"earlier picture")
     capsys.readouterr()
@@ -94,13 +97,13 @@ def test_rows_whose_runs_are_gone_are_kept_and_the_random_baseline_joins_the_tab
     _write(second / "PutBlockBack-v1/stage2/summary.json", {"steps": 100, "seconds": 60.0, "steps_per_second": 1.7})
     (second / "PutBlockBack-v1/stage2/metrics.jsonl").write_text(json.dumps(
         {"step": 50, "eval/PutBlockBack-v1/fine_cm_median": 2.0, "eval/PutBlockBack-v1/memory_decision": 1.0}) + "\n")
-    random_results = {"tasks": {}, "episodes": {}}
+    random_results = {"format_version": RESULTS_FORMAT_VERSION, "tasks": {}, "episodes": {}}
     for task in ("ReopenDrawer-v1", "PutBlockBack-v1"):
         one = _closed_loop(task, [False] * 6)
         random_results["tasks"][task], random_results["episodes"][task] = one["tasks"][task], one["episodes"][task]
     _write(second / "random/none/results.json", random_results)
-    assert memorybench.main(["--runs", str(second), "--out", str(out)]) == 0
-    table = json.loads(out.with_suffix(".json").read_text())
+    assert memorybench.main([f"runs={second}", f"out={out.parent}"]) == 0
+    table = memorybench_rows.read_table(out.with_suffix(".json"))
     assert table["PutBlockBack-v1"]["sam2act_plus"]["success"] == 1.0  # replaced by the new run
     assert table["PutBlockBack-v1"]["sam2act"]["success"] == 0.0  # kept
     assert table["ReopenDrawer-v1"]["sam2act_plus"]["success"] == 0.5  # kept
@@ -120,19 +123,19 @@ def test_rows_whose_runs_are_gone_are_kept_and_the_random_baseline_joins_the_tab
     _write(second / "PutBlockBack-v1/stage1/summary.json", {"steps": 100, "seconds": 60.0, "steps_per_second": 1.7})
     (second / "PutBlockBack-v1/stage1/metrics.jsonl").write_text(json.dumps(
         {"step": 50, "eval/PutBlockBack-v1/fine_cm_median": 3.0, "eval/PutBlockBack-v1/memory_decision": 0.25}) + "\n")
-    assert memorybench.main(["--runs", str(second), "--out", str(out)]) == 0
+    assert memorybench.main([f"runs={second}", f"out={out.parent}"]) == 0
     assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "no learning curves (rows from before they were recorded): ReopenDrawer-v1" in capsys.readouterr().out
 
     stale[("ReopenDrawer-v1", "sam2act_plus")] = ["model: sam2act_ms/models/mvt.py changed since 0123456"]
-    assert memorybench.main(["--runs", str(second), "--out", str(out)]) == 0
-    assert json.loads(out.with_suffix(".json").read_text())["ReopenDrawer-v1"]["sam2act_plus"]["success"] == 0.5
+    assert memorybench.main([f"runs={second}", f"out={out.parent}"]) == 0
+    assert memorybench_rows.read_table(out.with_suffix(".json"))["ReopenDrawer-v1"]["sam2act_plus"]["success"] == 0.5
     row = [line for line in out.with_suffix(".md").read_text().splitlines() if "| ReopenDrawer-v1 | SAM2Act+ |" in line]
     assert row[0].endswith("| – (stale) |")
     assert ("stale (make reproduce runs it again): ReopenDrawer-v1 sam2act_plus: model: sam2act_ms/models/mvt.py "
             "changed since 0123456") in capsys.readouterr().out
-    stale[("PutBlockBack-v1", "sam2act")] = ["executor: eval/rollout.py changed since 0123456"]  # a row in --runs
-    assert memorybench.main(["--runs", str(second), "--out", str(out)]) == 0
+    stale[("PutBlockBack-v1", "sam2act")] = ["executor: eval/rollout.py changed since 0123456"]  # a row in runs
+    assert memorybench.main([f"runs={second}", f"out={out.parent}"]) == 0
     row = [line for line in out.with_suffix(".md").read_text().splitlines() if "| PutBlockBack-v1 | SAM2Act |" in line]
     assert row[0].endswith("| – (stale) |")
     assert "PutBlockBack-v1 sam2act: executor: eval/rollout.py changed" in capsys.readouterr().out
@@ -141,32 +144,32 @@ def test_rows_whose_runs_are_gone_are_kept_and_the_random_baseline_joins_the_tab
 def test_make_reproduce_runs_what_is_missing_or_stale_and_moves_stale_runs_aside(tmp_path, monkeypatch, capsys):
     stale = {("PutBlockBack-v1", "sam2act_plus"): ["trainer: trainer/stage2.py changed since 0123456"],
              ("RearrangeBlock-v1", "sam2act"): ["demonstrators: its demos are of version ['v6'], today's is v7"]}
-    monkeypatch.setattr(memorybench, "stale_reasons", lambda task, policy, row: stale.get((task, policy), []))
+    monkeypatch.setattr(memorybench_rows, "stale_reasons", lambda task, policy, row: stale.get((task, policy), []))
     runs, out = tmp_path / "runs", tmp_path / "results/memorybench_cpu"
     for task in ("ReopenDrawer-v1", "PutBlockBack-v1"):  # finished runs: fresh, and one of them stale
         _write(runs / task / "eval_sam2act/none/results.json", _closed_loop(task, [False] * 6))
         _write(runs / task / "eval_sam2act_plus/none/results.json", _closed_loop(task, [True] * 6))
     previous = {"RearrangeBlock-v1": {"sam2act": {}, "sam2act_plus": {}}}  # only in the table, and stale
     previous.update({t: {"random": {}} for t in ("ReopenDrawer-v1", "PutBlockBack-v1", "RearrangeBlock-v1")})
-    _write(out.with_suffix(".json"), previous)
-    assert memorybench.main(["--runs", str(runs), "--out", str(out), "--plan"]) == 0
+    _write(out.with_suffix(".json"), memorybench_rows.table_document(previous))
+    assert memorybench.main([f"runs={runs}", f"out={out.parent}", "plan=true"]) == 0
     assert capsys.readouterr().out.splitlines() == ["PutBlockBack-v1 rerun", "RearrangeBlock-v1 run"]
     (runs / "ReopenDrawer-v1/eval_sam2act_plus").rename(tmp_path / "gone")  # an unfinished run: it resumes
     del previous["ReopenDrawer-v1"]["random"]
-    _write(out.with_suffix(".json"), previous)
-    assert memorybench.main(["--runs", str(runs), "--out", str(out), "--plan"]) == 0
+    _write(out.with_suffix(".json"), memorybench_rows.table_document(previous))
+    assert memorybench.main([f"runs={runs}", f"out={out.parent}", "plan=true"]) == 0
     assert capsys.readouterr().out.splitlines() == ["ReopenDrawer-v1 run", "PutBlockBack-v1 rerun",
                                                     "RearrangeBlock-v1 run", "random run"]
 
 
 def test_missing_runs_are_one_clear_line(tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_info:
-        memorybench.main(["--runs", str(tmp_path / "nothing"), "--out", str(tmp_path / "out")])
+        memorybench.main([f"runs={tmp_path / 'nothing'}", f"out={tmp_path / 'out'}"])
     assert exit_info.value.code == 2
     assert "is not a folder" in capsys.readouterr().err
     (tmp_path / "empty").mkdir()
     with pytest.raises(SystemExit):
-        memorybench.main(["--runs", str(tmp_path / "empty"), "--out", str(tmp_path / "out")])
+        memorybench.main([f"runs={tmp_path / 'empty'}", f"out={tmp_path / 'out'}"])
     assert "holds no task with closed-loop results" in capsys.readouterr().err
 
 
@@ -196,17 +199,18 @@ def test_rows_record_their_provenance_publish_their_weights_and_fill_the_readme(
     task, runs, out = "ReopenDrawer-v1", tmp_path / "runs", tmp_path / "results/memorybench_cpu"
     _trained_run(runs / task, "sam2act", "stage1", 3000, 11.0)
     _trained_run(runs / task, "sam2act_plus", "stage2", 1000, 12.0)
-    _write(out.with_suffix(".json"), {"PutBlockBack-v1": {"sam2act": {  # a row from before provenance was recorded
+    _write(out.with_suffix(".json"), memorybench_rows.table_document({"PutBlockBack-v1": {"sam2act": {
+        # a row from before provenance was recorded
         "success": 0.2, "episodes": 30, "per_variation": {"0": 0.2}, "subgoals": {}, "memory_decision": None,
-        "open_loop": None, "training": None}}})
+        "open_loop": None, "training": None}}}))
     readme = tmp_path / "README.md"
     before, after = "# Title\n\nText.\n<!-- memorybench-table:start -->\n", "<!-- memorybench-table:end -->\nMore.\n"
     readme.write_text(before + "| an old table |\n" + after)
     weights = tmp_path / "results/weights"
-    assert memorybench.main(["--runs", str(runs), "--out", str(out), "--publish-weights", str(weights),
-                             "--readme", str(readme)]) == 0
+    assert memorybench.main([f"runs={runs}", f"out={out.parent}", f"publish_weights={weights}",
+                             f"readme={readme}"]) == 0
 
-    table = json.loads(out.with_suffix(".json").read_text())
+    table = memorybench_rows.read_table(out.with_suffix(".json"))
     row = table[task]["sam2act_plus"]
     assert row["provenance"] == {"commit": CODE["commit"], "dirty": True, "demonstrator_versions": {task: ["v7"]},
                                  "machine": MACHINE, "evaluation_code": None, "test_seeds": "1000000-1000005",
@@ -228,7 +232,7 @@ def test_rows_record_their_provenance_publish_their_weights_and_fill_the_readme(
     readme.write_text("no markers\n")
     out.with_suffix(".json").unlink()
     with pytest.raises(SystemExit) as exit_info:
-        memorybench.main(["--runs", str(runs), "--out", str(out), "--readme", str(readme)])
+        memorybench.main([f"runs={runs}", f"out={out.parent}", f"readme={readme}"])
     assert exit_info.value.code == 2 and "<!-- memorybench-table:start -->" in capsys.readouterr().err
     assert not out.with_suffix(".json").exists()  # checked before anything is written
 
@@ -237,7 +241,7 @@ def test_rows_record_their_provenance_publish_their_weights_and_fill_the_readme(
     evaluated["checkpoint"]["step"] = 2500
     results.write_text(json.dumps(evaluated))
     with pytest.raises(SystemExit):
-        memorybench.main(["--runs", str(runs), "--out", str(out), "--publish-weights", str(weights)])
+        memorybench.main([f"runs={runs}", f"out={out.parent}", f"publish_weights={weights}"])
     assert "stage1/checkpoints/last.pt (step 3000) is not the checkpoint" in capsys.readouterr().err
 
 
@@ -269,20 +273,21 @@ def test_changed_code_counts_code_not_comments_docstrings_or_layout(tmp_path, mo
 
 
 def test_a_row_is_stale_when_its_demos_or_code_differ_from_todays(monkeypatch):
-    from tasks.generate import demonstrator_version
+    from tasks.generation.version import demonstrator_version
 
     task, today = "ReopenDrawer-v1", demonstrator_version("ReopenDrawer-v1")
     changes = {}
     monkeypatch.setattr("sam2act_ms.utils.provenance.changed_code", lambda commit, paths: changes.get(paths[0], []))
     code = {"commit": "0123456789abcdef0123456789abcdef01234567", "dirty": False}
     row = {"provenance": {**code, "demonstrator_versions": {task: [today]}, "evaluation_code": code}}
-    assert memorybench.stale_reasons(task, "sam2act_plus", row) == []
+    assert memorybench_rows.stale_reasons(task, "sam2act_plus", row) == []
     changes["trainer"] = ["trainer/stage2.py"]
-    assert memorybench.stale_reasons(task, "sam2act_plus", row) == [
+    assert memorybench_rows.stale_reasons(task, "sam2act_plus", row) == [
         "trainer: trainer/stage2.py changed since 0123456"]
-    assert memorybench.stale_reasons(task, "random", row) == []  # the baseline has no trainer
+    assert memorybench_rows.stale_reasons(task, "random", row) == []  # the baseline has no trainer
     changes["eval/__main__.py"] = None  # the commit is not in this clone
-    assert "executor: commit 0123456 is not in this clone's history" in memorybench.stale_reasons(task, "random", row)
+    assert "executor: commit 0123456 is not in this clone's history" in memorybench_rows.stale_reasons(
+        task, "random", row)
     row["provenance"]["demonstrator_versions"] = {task: ["0000000000000000"]}
-    assert memorybench.stale_reasons(task, "sam2act", row)[0] == (
+    assert memorybench_rows.stale_reasons(task, "sam2act", row)[0] == (
         f"demonstrators: its demos are of version ['0000000000000000'], today's is {today}")

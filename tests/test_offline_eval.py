@@ -14,8 +14,9 @@ import torch
 
 import eval.offline as offline
 import trainer.batch
-import trainer.stage1 as stage1
-from eval.open_loop import NO_DECISION, load_eval_episodes, offline_metrics, scalar_metrics
+import trainer.stage1_loop as stage1
+from eval.held_out_demos import load_eval_episodes
+from eval.open_loop import NO_DECISION, offline_metrics, scalar_metrics
 from sam2act_ms.models.protocol import KeyframePrediction
 from sam2act_ms.models.checkpoint import load_checkpoint
 from trainer.config import DataConfig, OptimConfig, RunConfig
@@ -264,7 +265,7 @@ def test_training_logs_eval_scalars_and_trains_as_without_them(eval_run, memoryb
 
 
 def test_stage2_evaluates_the_sam2act_plus(eval_run, memorybench_demos, tmp_path):
-    import trainer.stage2 as stage2
+    import trainer.stage2_loop as stage2
 
     base = stage1_config(memorybench_demos, tmp_path / "s2", 1, eval_every=1)
     data = dataclasses.replace(base.data, replay=str(eval_run.parent / "replay"))
@@ -289,8 +290,7 @@ def test_stage2_evaluates_the_sam2act_plus(eval_run, memorybench_demos, tmp_path
 def test_cli_writes_the_report_and_names_bad_input(eval_run, memorybench_demos, tmp_path, capsys):
     out = tmp_path / "offline"
     checkpoint = eval_run / "checkpoints/last.pt"
-    assert offline.main(["--checkpoint", str(checkpoint), "--demos", str(memorybench_demos), "--episodes", "1",
-                         "--out", str(out)]) == 0
+    assert offline.main([f"checkpoint={checkpoint}", f"demos={memorybench_demos}", "episodes=1", f"out={out}"]) == 0
     report = json.loads((out / "offline.json").read_text())
     assert report["checkpoint"]["stage"] == "stage1" and report["checkpoint"]["step"] == 2
     assert list(report["tasks"]) == TASKS and report["episodes_per_task"] == 1  # the checkpoint's tasks
@@ -309,14 +309,14 @@ def test_cli_writes_the_report_and_names_bad_input(eval_run, memorybench_demos, 
     empty = tmp_path / "empty"
     empty.mkdir()
     for argv, named in (
-            (["--checkpoint", str(tmp_path / "nope.pt"), "--demos", str(memorybench_demos)], "nope.pt"),
-            (["--checkpoint", str(checkpoint), "--demos", str(empty)], "holds no <task>/episodes/"),
-            (["--checkpoint", str(checkpoint), "--demos", str(memorybench_demos), "--tasks", "Fog-v1"],
+            ([f"checkpoint={tmp_path / 'nope.pt'}", f"demos={memorybench_demos}"], "nope.pt"),
+            ([f"checkpoint={checkpoint}", f"demos={empty}"], "holds no <task>/episodes/"),
+            ([f"checkpoint={checkpoint}", f"demos={memorybench_demos}", "tasks=Fog-v1"],
              "it holds episodes of PutBlockBack-v1, ReopenDrawer-v1"),
-            (["--checkpoint", str(checkpoint), "--demos", str(memorybench_demos), "--clear-memory-at-decision"],
+            ([f"checkpoint={checkpoint}", f"demos={memorybench_demos}", "clear_memory_at_decision=true"],
              "is a stage1 checkpoint without a memory")):
         with pytest.raises(SystemExit) as exc:
-            offline.main([*argv, "--out", str(out)])
+            offline.main([*argv, f"out={out}"])
         assert exc.value.code == 2
         err = capsys.readouterr().err
         assert named in err and err.strip().splitlines()[-1].startswith("python -m eval.offline: error:")

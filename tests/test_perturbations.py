@@ -1,5 +1,5 @@
 """Colosseum perturbations without a simulator: names and applicability, per-task configs, per-episode draws,
-the procedural texture library, and the Colosseum table math of eval/colosseum.py."""
+the procedural texture library, and the Colosseum table math of eval/colosseum_table.py."""
 from __future__ import annotations
 
 import math
@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 import yaml
 
-import tasks
-from eval.colosseum import colosseum_table, markdown, overall_change_pct
+import tasks.envs  # noqa: F401  (registers the task pack)
+from eval.colosseum_table import colosseum_table, markdown, overall_change_pct
 from tasks.perturbations import (COLOR_LIBRARY, FACTORS, NUM_TEXTURES, SETTINGS, FactorNotApplicable,
                                  applicable_factors, draw_episode, load_task_config, make_texture, texture_path)
 from tasks.perturbations.config import CONFIG_DIR, config_name
@@ -163,7 +163,7 @@ def test_textures_are_cached_as_png_under_the_override_dir(tmp_path, monkeypatch
     assert texture_path(5) == path and path.stat().st_mtime_ns == mtime, "a cached texture is reused"
 
 
-# ---------------------------------------------------------------------- eval/colosseum.py
+# ---------------------------------------------------------------------- eval/colosseum_table.py
 def test_colosseum_table_math():
     results = {
         "A": {"none": 0.8, "light_color": 0.6, "distractor": 1.0, "all": 0.2},

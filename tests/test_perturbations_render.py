@@ -11,7 +11,7 @@ import sapien
 import torch
 from transforms3d.euler import euler2quat
 
-import tasks  # noqa: F401  (registers the tasks)
+import tasks.envs  # noqa: F401  (registers the task pack)
 from tasks.perturbations import load_task_config
 from tasks.perturbations.scene import scene_object
 

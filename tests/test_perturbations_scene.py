@@ -9,7 +9,7 @@ import pytest
 import sapien
 import torch
 
-import tasks
+import tasks.envs  # noqa: F401  (registers the task pack)
 from tasks.planner import REST_QPOS
 from tasks.perturbations import FACTORS, load_task_config
 from tasks.perturbations.scene import dynamic_bodies

@@ -7,7 +7,7 @@ import pytest
 import sapien
 import torch
 
-import tasks  # noqa: F401  (registers the tasks)
+import tasks.envs  # noqa: F401  (registers the task pack)
 from tasks.planner import REST_QPOS, SETTLE_TOLERANCE, PlanningFailed, ScriptedArm
 
 

@@ -10,7 +10,9 @@ from pathlib import Path
 import pytest
 import torch
 
-from eval import memorybench, publish
+from eval import publish
+from eval.memorybench_report import NAMES
+from eval.memorybench_rows import BASELINE, read_table
 from sam2act_ms.models import load_model_config
 from sam2act_ms.models.checkpoint import load_policy
 from sam2act_ms.models.policy import SAM2ActPolicy, build_policy
@@ -67,7 +69,7 @@ def test_published_weights_act_exactly_like_their_checkpoint(tmp_path, network, 
     checkpoint = tmp_path / "last.pt"
     original = write_checkpoint(checkpoint, network)
     out = tmp_path / "weights/ReopenDrawer-v1/policy.safetensors"
-    assert publish.main(["--checkpoint", str(checkpoint), "--out", str(out)]) == 0
+    assert publish.main([f"checkpoint={checkpoint}", f"out={out}"]) == 0
     assert f"{network} at step 7" in capsys.readouterr().out
 
     record = json.loads(record_path(out).read_text())
@@ -91,7 +93,7 @@ def test_weights_that_differ_from_their_record_are_refused(tmp_path, capsys):
     checkpoint = tmp_path / "last.pt"
     write_checkpoint(checkpoint, "SAM2Act")
     out = tmp_path / "sam2act.safetensors"
-    publish.main(["--checkpoint", str(checkpoint), "--out", str(out)])
+    publish.main([f"checkpoint={checkpoint}", f"out={out}"])
     blob = bytearray(out.read_bytes())
     blob[-1] ^= 0x01  # one bit of the last weight
     out.write_bytes(bytes(blob))
@@ -102,12 +104,12 @@ def test_weights_that_differ_from_their_record_are_refused(tmp_path, capsys):
     from eval.__main__ import main as eval_main
 
     with pytest.raises(SystemExit) as exit_info:
-        eval_main(["--checkpoint", str(out), "--tasks", "ReopenDrawer-v1", "--out", str(tmp_path / "eval")])
+        eval_main([f"checkpoint={out}", "tasks=ReopenDrawer-v1", f"out={tmp_path / 'eval'}"])
     err = capsys.readouterr().err.strip().splitlines()
     assert exit_info.value.code == 2 and len(err) == 1
     assert err[0].startswith("python -m eval: error: ") and "sam2act.safetensors: sha256" in err[0]
 
-    publish.main(["--checkpoint", str(checkpoint), "--out", str(out)])  # intact again
+    publish.main([f"checkpoint={checkpoint}", f"out={out}"])  # intact again
     record = json.loads(record_path(out).read_text())
     record_path(out).write_text(json.dumps({**record, "format_version": 0}))  # a record of another layout
     with pytest.raises(InputError, match=r"sam2act.json is of format_version 0; this code reads 1: publish the "
@@ -118,10 +120,10 @@ def test_weights_that_differ_from_their_record_are_refused(tmp_path, capsys):
     with pytest.raises(MissingInputError, match="its record sam2act.json is missing"):
         load_policy(out)
     with pytest.raises(SystemExit):
-        publish.main(["--checkpoint", str(out), "--out", str(tmp_path / "again.safetensors")])
+        publish.main([f"checkpoint={out}", f"out={tmp_path / 'again.safetensors'}"])
     assert "its record sam2act.json is missing" in capsys.readouterr().err
     with pytest.raises(SystemExit):
-        publish.main(["--checkpoint", str(checkpoint), "--out", str(tmp_path / "weights.pt")])
+        publish.main([f"checkpoint={checkpoint}", f"out={tmp_path / 'weights.pt'}"])
     assert "published weights are written as *.safetensors" in capsys.readouterr().err
 
 
@@ -138,7 +140,7 @@ def test_every_published_weights_file_is_intact_and_builds_its_network():
         assert type(policy) is CLASSES[record["network"]], path
         assert info["step"] == record["step"]
 
-    table = json.loads((REPO / "results/memorybench_cpu.json").read_text())
+    table = read_table(REPO / "results/memorybench_cpu.json")
     assert table, "results/memorybench_cpu.json holds no rows"
     for task, rows in table.items():
         for policy, row in rows.items():
@@ -149,12 +151,12 @@ def test_every_published_weights_file_is_intact_and_builds_its_network():
             assert "weights" in row, f"{where}: a row with provenance must say whether it has weights"
             if row["weights"] is None:
                 continue
-            assert policy != memorybench.BASELINE, f"{where}: the random baseline has no weights"
+            assert policy != BASELINE, f"{where}: the random baseline has no weights"
             path = REPO / row["weights"]["path"]
             assert path in published, f"{where}: {row['weights']['path']} is not a published weights file"
             assert sha256_file(path) == row["weights"]["sha256"], where
             record = check_published(path)
-            assert record["network"] == memorybench.NAMES[policy] and task in record["data"]["tasks"], where
+            assert record["network"] == NAMES[policy] and task in record["data"]["tasks"], where
 
 
 def test_a_trained_checkpoint_published_evaluates_as_the_checkpoint_does(memorybench_demos, tmp_path, capsys):
@@ -163,7 +165,7 @@ def test_a_trained_checkpoint_published_evaluates_as_the_checkpoint_does(memoryb
     import eval.__main__ as eval_cli
     from eval import offline
     from sam2act_ms.data.episode_file import episode_paths
-    from trainer import stage1
+    from trainer import stage1_loop as stage1
     from trainer.config import DataConfig, OptimConfig, RunConfig
 
     run_dir = tmp_path / "stage1"
@@ -178,7 +180,7 @@ def test_a_trained_checkpoint_published_evaluates_as_the_checkpoint_does(memoryb
     assert set(summary["code"]) == {"commit", "dirty"} and summary["machine"]["cpus"] >= 1
 
     checkpoint, weights = run_dir / "checkpoints/last.pt", tmp_path / "weights/sam2act.safetensors"
-    assert publish.main(["--checkpoint", str(checkpoint), "--out", str(weights)]) == 0
+    assert publish.main([f"checkpoint={checkpoint}", f"out={weights}"]) == 0
     record = json.loads(record_path(weights).read_text())
     assert record["demonstrator_versions"] == {"ReopenDrawer-v1": [version]}
     assert record["code"]["training"] == summary["code"] and record["training_config"]["run"]["steps"] == 1
@@ -186,10 +188,9 @@ def test_a_trained_checkpoint_published_evaluates_as_the_checkpoint_does(memoryb
     reports = {}
     for name, path in (("checkpoint", checkpoint), ("published", weights)):
         out = tmp_path / name
-        assert eval_cli.main(["--checkpoint", str(path), "--episodes", "1", "--max-keyframes", "1",
-                              "--out", str(out / "eval")]) == 0
-        assert offline.main(["--checkpoint", str(path), "--demos", str(memorybench_demos), "--tasks",
-                             "ReopenDrawer-v1", "--episodes", "1", "--device", "cpu", "--out", str(out / "offline")]) == 0
+        assert eval_cli.main([f"checkpoint={path}", "episodes=1", "max_keyframes=1", f"out={out / 'eval'}"]) == 0
+        assert offline.main([f"checkpoint={path}", f"demos={memorybench_demos}", "tasks=ReopenDrawer-v1",
+                             "episodes=1", "device=cpu", f"out={out / 'offline'}"]) == 0
         closed = json.loads((out / "eval/none/results.json").read_text())
         episodes = [{k: v for k, v in e.items() if k != "seconds"} for e in closed["episodes"]["ReopenDrawer-v1"]]
         reports[name] = (closed["tasks"], episodes, json.loads((out / "offline/offline.json").read_text())["tasks"])

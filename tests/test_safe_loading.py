@@ -19,7 +19,7 @@ from trainer.checkpoint import checkpoint_path, resume, save_checkpoint
 from trainer.config import OptimConfig
 from trainer.distributed import Dist, rank_generators
 from trainer.optim import build_optimizer, clip_and_step
-from trainer.stage1 import Stage1Config
+from trainer.config import Stage1Config
 
 
 class WritesAFile:
@@ -54,10 +54,10 @@ def test_a_pickle_that_would_run_code_is_refused_and_runs_nothing(malicious, tmp
     from eval.__main__ import main as eval_main
     from eval.publish import main as publish_main
 
-    for main, argv in ((eval_main, ["--tasks", "ReopenDrawer-v1", "--out", str(tmp_path / "eval")]),
-                       (publish_main, ["--out", str(tmp_path / "weights.safetensors")])):
+    for main, argv in ((eval_main, ["tasks=ReopenDrawer-v1", f"out={tmp_path / 'eval'}"]),
+                       (publish_main, [f"out={tmp_path / 'weights.safetensors'}"])):
         with pytest.raises(SystemExit) as exit_info:
-            main(["--checkpoint", str(path), *argv])
+            main([f"checkpoint={path}", *argv])
         err = capsys.readouterr().err.strip().splitlines()
         assert exit_info.value.code == 2 and len(err) == 1 and "shared.pt is not a readable checkpoint" in err[0], err
     assert not marker.exists()

@@ -7,13 +7,14 @@ import numpy as np
 import pytest
 import torch
 
-import tasks
+import tasks.envs  # noqa: F401  (registers the task pack)
 from sam2act_ms.data.episode import Keyframes, map_nested
 from tasks.recording.recorder import DemoRecorder
 from tasks.planner import REST_QPOS
 from tasks.solvers.registry import get_demonstrator
 from tasks.base import balanced_variation
-from tasks.memorybench import CAMERA_NAMES, MEMORYBENCH_TASKS
+from tasks.memorybench import MEMORYBENCH_TASKS
+from tasks.memorybench.base import CAMERA_NAMES
 
 NUM_VARIATIONS = {"ReopenDrawer-v1": 3, "PutBlockBack-v1": 4, "RearrangeBlock-v1": 2}
 ANSWER_WORDS = ("bottom", "middle", "top", "red", "green", "blue", "yellow", "left", "right", "first", "second")

@@ -19,8 +19,9 @@ import torch.multiprocessing as mp
 
 import trainer.batch
 from sam2act_ms.data.replay_buffers import KeyframeReplay
-import trainer.stage1 as stage1
-import trainer.stage2 as stage2
+import trainer.stage1_loop as stage1
+import trainer.stage2_loop as stage2
+from trainer.stage1 import main as stage1_command
 from sam2act_ms.models.checkpoint import load_checkpoint
 from sam2act_ms.utils.cli import InputError
 from tests.checkpoint_damage import damage
@@ -376,7 +377,7 @@ def test_a_run_whose_checkpoints_are_all_damaged_is_refused_in_one_line_and_left
         damage(run_dir / "checkpoints" / name, how)
     before = file_states(run_dir)
     with pytest.raises(SystemExit) as exit_info:
-        stage1.main(["--config", str(run_dir / "config.yaml"), f"run.dir={run_dir}"])
+        stage1_command(["--config", str(run_dir / "config.yaml"), f"run.dir={run_dir}"])
     err = capsys.readouterr().err.strip().splitlines()
     assert exit_info.value.code == 2 and len(err) == 1, err
     assert err[0].startswith(f"python -m trainer.stage1: error: cannot resume run.dir='{run_dir}': no intact "

@@ -75,7 +75,7 @@ def test_checkpoints_name_their_stage_and_format_and_others_are_refused(tmp_path
         load_checkpoint(path)
     for version in (None, 0, 2):
         torch.save({"format_version": version, "stage": "stage1", "step": 1, "model": {}, "model_config": {}}, path)
-        with pytest.raises(InputError, match=rf"fake.pt is a checkpoint of format_version {version!r}; this code "
+        with pytest.raises(InputError, match=rf"fake.pt is of format_version {version!r}; this code "
                                              r"reads 1: train it again with `python -m trainer.stage1`"):
             load_checkpoint(path)
 
@@ -83,7 +83,7 @@ def test_checkpoints_name_their_stage_and_format_and_others_are_refused(tmp_path
 def test_model_overrides_on_the_trainer_command_line_reach_the_network():
     from sam2act_ms.models.config import load_model_config
     from trainer.config import load_train_config
-    from trainer.stage1 import Stage1Config
+    from trainer.config import Stage1Config
 
     cfg = load_train_config(Stage1Config, "configs/train/stage1_cpu.yaml",
                             ["model.mvt.depth_joint=1", "run.steps=7", "model.heads.rotation_bins=36"])

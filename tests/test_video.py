@@ -1,4 +1,4 @@
-"""Rollout videos (``eval.video``, ``python -m eval --video``): playable H.264 MP4s with one frame per keyframe step
+"""Rollout videos (``eval.video``, ``python -m eval video=true``): playable H.264 MP4s with one frame per keyframe step
 (held), one every N control steps between, the target marked where each camera sees it; filming does not change
 the episode, and an evaluation films the first episodes of each task, again only where a video is missing."""
 from __future__ import annotations
@@ -79,13 +79,13 @@ def test_all_cameras_tile_and_the_target_is_marked_where_each_camera_sees_it(tmp
 
 def test_eval_films_the_first_episodes_and_a_rerun_films_only_what_is_missing(tmp_path):
     out = tmp_path / "eval"
-    argv = ["--checkpoint", "random", "--tasks", "ReopenDrawer-v1", "--episodes", "2", "--max-keyframes", "1",
-            "--video-episodes", "1", "--video-every", "20", "--out", str(out)]
+    argv = ["checkpoint=random", "tasks=ReopenDrawer-v1", "episodes=2", "max_keyframes=1", "video_episodes=1",
+            "video_every=20", f"out={out}"]
     assert eval_cli.main(argv) == 0
     task_dir = out / "none/ReopenDrawer-v1"
     video, record, gallery = task_dir / "seed_1000000.mp4", task_dir / "seed_1000000.json", \
         out / "none/gallery_ReopenDrawer-v1.png"
-    assert not (task_dir / "seed_1000001.mp4").exists()  # only the first --video-episodes are filmed
+    assert not (task_dir / "seed_1000001.mp4").exists()  # only the first video_episodes are filmed
     info = mp4_info(video)
     assert info["codec"] == "h264" and info["frames"] >= 2 * KEYFRAME_HOLD
     result = json.loads(record.read_text())["result"]
@@ -95,4 +95,6 @@ def test_eval_films_the_first_episodes_and_a_rerun_films_only_what_is_missing(tm
     assert mp4_info(video)["frames"] == info["frames"]
     assert json.loads(record.read_text())["result"]["steps"] == result["steps"]
     assert {p: p.stat().st_mtime_ns for p in stamps} == stamps
-    assert eval_cli.build_parser().parse_args([*argv, "--no-video"]).video is False
+    from sam2act_ms.utils.cli import parse_command
+
+    assert parse_command("eval", eval_cli.__doc__, eval_cli.EvalConfig, [*argv, "video=false"]).video is False

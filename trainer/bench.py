@@ -1,13 +1,13 @@
 """Profile one stage-1 training step on real replay samples: where the CPU time of a step goes, and samples/s.
 
-    python -m trainer.bench [--replay data/memorybench/replay/ReopenDrawer-v1] [--batch-size 8] [--threads 1 2]
-                            [--repeats 5] [--model configs/model/sam2act_cpu.yaml]
+    python -m trainer.bench [replay=data/memorybench/replay/ReopenDrawer-v1] [batch_size=8] [threads=[1,2]]
+                            [repeats=5] [model=configs/model/sam2act_cpu.yaml]
 
 Times, per step, each part in the order the trainer runs it: drawing the transitions (TorchRL sampler + memory
 map), building the batch (camera fusion, SE(3) augmentation, proprio, instruction features), and the model's
 forward split into coarse rendering, the coarse SAM2 encoder, the coarse MVT (encode + decode), and the fine branch
 (zoomed rendering, encoder, MVT, heads), then loss + backward + optimizer step. Each part is timed by process CPU
-time (summed over threads: stable on a shared machine) and wall time; medians over ``--repeats`` steps after one
+time (summed over threads: stable on a shared machine) and wall time; medians over ``repeats`` steps after one
 warm-up. The forward parts are timed in a separate no-grad pass of the same batch, so backward is the full step
 minus that forward. Prints a Markdown table per thread count.
 """
@@ -16,9 +16,38 @@ from __future__ import annotations
 import statistics
 import sys
 import time
-from typing import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Callable
 
-from sam2act_ms.utils.cli import input_errors, make_parser, positive_int
+from sam2act_ms.utils.cli import (InputError, MissingInputError, at_least, check_input_file, command_name,
+                                  input_errors, parse_command, setting)
+
+if TYPE_CHECKING:
+    from sam2act_ms.data.replay_buffers import KeyframeReplay
+    from sam2act_ms.models.config import SAM2ActConfig
+
+PROG = "trainer.bench"
+
+
+@dataclass
+class BenchConfig:
+    replay: str = setting("data/memorybench/replay/ReopenDrawer-v1", help="a built replay (the trainer's data.replay)")
+    model: str = setting("configs/model/sam2act_cpu.yaml", help="model config YAML")
+    batch_size: int = setting(8, help="transitions per step")
+    threads: list[int] = setting(factory=lambda: [1, 2], help="torch CPU thread counts, one table each")
+    repeats: int = setting(5, help="timed steps (median), after one warm-up")
+
+    def check(self) -> None:
+        check_input_file(self.model, "model")
+        if not Path(self.replay).is_dir():
+            raise MissingInputError(f"replay={self.replay!r}: no such folder; make demo or a stage-1 run builds one")
+        at_least("batch_size", self.batch_size, 1)
+        if not self.threads:
+            raise InputError("threads is empty; give at least one thread count")
+        for threads in self.threads:
+            at_least("threads", threads, 1)
+        at_least("repeats", self.repeats, 1)
 
 
 def _timed(fn: Callable[[], object]) -> tuple[object, float, float]:
@@ -27,19 +56,17 @@ def _timed(fn: Callable[[], object]) -> tuple[object, float, float]:
     return out, time.perf_counter() - start, time.process_time() - start_cpu
 
 
-def profile(replay_path: str, model_path: str, batch_size: int, repeats: int) -> dict[str, tuple[float, float]]:
-    """-> {part: (median wall s, median CPU s)} of one training step at ``batch_size``."""
+def profile(replay: KeyframeReplay, cfg: SAM2ActConfig, batch_size: int,
+            repeats: int) -> dict[str, tuple[float, float]]:
+    """-> {part: (median wall s, median CPU s)} of one training step at ``batch_size`` of a fresh policy of
+    ``cfg`` on ``replay``."""
     import torch
 
-    from sam2act_ms.data.replay_buffers import KeyframeReplay
-    from sam2act_ms.models.config import load_model_config
     from sam2act_ms.models.policy import build_policy
     from trainer.batch import model_batch
     from trainer.config import AugmentConfig
 
     torch.manual_seed(0)
-    cfg = load_model_config(model_path)
-    replay = KeyframeReplay(replay_path)
     policy = build_policy(cfg).train()
     optimizer = torch.optim.AdamW([p for p in policy.parameters() if p.requires_grad], lr=1e-4)
     buffer = replay.transition_buffer(batch_size, torch.Generator().manual_seed(0))
@@ -82,26 +109,28 @@ def profile(replay_path: str, model_path: str, batch_size: int, repeats: int) ->
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = make_parser("trainer.bench", __doc__)
-    parser.add_argument("--replay", default="data/memorybench/replay/ReopenDrawer-v1",
-                        help="a built replay (the trainer's data.replay)")
-    parser.add_argument("--model", default="configs/model/sam2act_cpu.yaml", help="model config YAML")
-    parser.add_argument("--batch-size", type=positive_int, default=8, help="transitions per step")
-    parser.add_argument("--threads", type=positive_int, nargs="+", default=[1, 2], help="torch CPU thread counts")
-    parser.add_argument("--repeats", type=positive_int, default=5, help="timed steps (median), after one warm-up")
-    args = parser.parse_args(argv)
-    with input_errors(parser, FileNotFoundError):
-        import torch
+    config = parse_command(PROG, __doc__, BenchConfig, argv)
+    import torch
 
-        for threads in args.threads:
-            torch.set_num_threads(threads)
-            result = profile(args.replay, args.model, args.batch_size, args.repeats)
-            step_wall, step_cpu = result["training step (batch + step)"]
-            print(f"\n{threads} thread(s), batch {args.batch_size}: {args.batch_size / step_wall:.1f} samples/s "
-                  f"(wall), {args.batch_size / step_cpu:.1f} samples per CPU-second\n")
-            print("| part | wall ms | CPU ms | share of the step's CPU time |\n|---|---|---|---|")
-            for name, (wall, cpu) in result.items():
-                print(f"| {name} | {1e3 * wall:.0f} | {1e3 * cpu:.0f} | {100 * cpu / step_cpu:.0f}% |")
+    from sam2act_ms.data.replay import RECORD_NAME
+    from sam2act_ms.data.replay_buffers import KeyframeReplay
+    from sam2act_ms.models.config import load_model_config
+
+    with input_errors(command_name(PROG)):
+        cfg = load_model_config(config.model)
+        if not (Path(config.replay) / RECORD_NAME).is_file():
+            raise MissingInputError(f"replay={config.replay!r} is not a built replay (no {RECORD_NAME}); make demo "
+                                    "or a stage-1 run builds one")
+    replay = KeyframeReplay(config.replay)
+    for threads in config.threads:
+        torch.set_num_threads(threads)
+        result = profile(replay, cfg, config.batch_size, config.repeats)
+        step_wall, step_cpu = result["training step (batch + step)"]
+        print(f"\n{threads} thread(s), batch {config.batch_size}: {config.batch_size / step_wall:.1f} samples/s "
+              f"(wall), {config.batch_size / step_cpu:.1f} samples per CPU-second\n")
+        print("| part | wall ms | CPU ms | share of the step's CPU time |\n|---|---|---|---|")
+        for name, (wall, cpu) in result.items():
+            print(f"| {name} | {1e3 * wall:.0f} | {1e3 * cpu:.0f} | {100 * cpu / step_cpu:.0f}% |")
     return 0
 
 

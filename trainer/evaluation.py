@@ -27,7 +27,8 @@ def offline_evaluator(policy: nn.Module, cameras: list[str], config: Any, ctx: D
     run, data = config.run, config.data
     if not run.eval_every or not ctx.is_main:
         return None
-    from eval.open_loop import load_eval_episodes, offline_metrics, scalar_metrics
+    from eval.held_out_demos import load_eval_episodes
+    from eval.open_loop import offline_metrics, scalar_metrics
 
     episodes = load_eval_episodes(data.eval_demos, data.tasks, data.eval_episodes, cameras)
     log.info("open-loop metrics every %d steps on %d held-out episodes of %s", run.eval_every, len(episodes),

@@ -120,7 +120,7 @@ def _sources(task_dirs: Sequence[Path], max_episodes: int | None) -> list[dict]:
     for task_dir in task_dirs:
         if not (task_dir / EPISODES_DIRNAME).is_dir():
             raise FileNotFoundError(f"{task_dir} holds no {EPISODES_DIRNAME}/ folder; generate demos with "
-                                    f"`python -m tasks.generate --task <id> --out {task_dir.parent}`")
+                                    f"`python -m tasks.generate tasks=<id> out={task_dir.parent}`")
         paths = sorted((task_dir / EPISODES_DIRNAME).glob("seed_*.json"))
         episodes, env_id = [], None
         for path in paths:

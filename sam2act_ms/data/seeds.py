@@ -12,8 +12,7 @@ next one; a demo range may not straddle ``TEST_SEED_START`` (``tasks.generate``)
   (``python -m eval.offline``).
 
 A module of its own, free of heavy imports, so that command lines can show these defaults in ``--help`` before they
-import ManiSkill or torch. ``tasks.generate`` re-exports the train and test starts; ``scripts/reproduce_task.sh``
-writes the same numbers as shell literals.
+import ManiSkill or torch. The shell scripts read them from here too.
 """
 TRAIN_SEED_START = 0
 MEMORYBENCH_CHECK_SEED_START = 500_000

@@ -27,6 +27,7 @@ from pathlib import Path
 import torch
 
 from sam2act_ms.utils.cli import InputError, MissingInputError, one_line
+from sam2act_ms.utils.io import require_format_version
 
 from .policy import SAM2ActPolicy
 from .published import is_safetensors, read_published
@@ -51,10 +52,8 @@ def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") 
     missing = {"stage", "step", "model", "model_config"} - set(state) if isinstance(state, dict) else {"all"}
     if missing:
         raise InputError(f"{path} is not a sam2act-ms training checkpoint (missing {sorted(missing)})")
-    if state.get("format_version") != CHECKPOINT_FORMAT_VERSION:
-        raise InputError(f"{path} is a checkpoint of format_version {state.get('format_version')!r}; this code reads "
-                         f"{CHECKPOINT_FORMAT_VERSION}: train it again with `python -m trainer.{state['stage']}` "
-                         "(in a new run.dir)")
+    require_format_version(state, CHECKPOINT_FORMAT_VERSION, path,
+                           f"train it again with `python -m trainer.{state['stage']}` (in a new run.dir)")
     if state["stage"] not in STAGES:
         raise InputError(f"{path}: unknown stage {state['stage']!r}; expected one of {list(STAGES)}")
     return state

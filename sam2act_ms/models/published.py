@@ -23,7 +23,7 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, save
 
 from sam2act_ms.utils.cli import InputError, MissingInputError
-from sam2act_ms.utils.io import sha256_file, write_bytes_atomic, write_json_atomic
+from sam2act_ms.utils.io import require_format_version, sha256_file, write_bytes_atomic, write_json_atomic
 
 FORMAT = "sam2act-ms published weights"
 FORMAT_VERSION = 1
@@ -81,9 +81,8 @@ def check_published(path: str | Path) -> dict:
         raise InputError(f"{json_path} is not JSON ({e})") from e
     if not isinstance(record, dict) or record.get("format") != FORMAT:
         raise InputError(f"{json_path} is not the record of sam2act-ms published weights (format != {FORMAT!r})")
-    if record.get("format_version") != FORMAT_VERSION:
-        raise InputError(f"{json_path} is of format_version {record.get('format_version')!r}; this code reads "
-                         f"{FORMAT_VERSION}: publish the trainer checkpoint again with `python -m eval.publish`")
+    require_format_version(record, FORMAT_VERSION, json_path,
+                           "publish the trainer checkpoint again with `python -m eval.publish`")
     if record.get("network") != NETWORKS.get(record.get("stage")):
         raise InputError(f"{json_path}: network {record.get('network')!r} does not go with stage "
                          f"{record.get('stage')!r}; expected one of {NETWORKS}")

@@ -1,20 +1,29 @@
-"""What the project's command lines share: help that shows every default, and bad input as one line.
+"""What the project's command lines share: one style, ``python -m <command> [--config FILE.yaml] [key=value ...]``,
+help that lists every key with its default, and bad input as one line.
 
-Each ``python -m ...`` command checks its own input (config, paths, names, ranges, types) before the heavy work
-and reports a problem by raising :class:`InputError`; ``main`` runs inside :func:`input_errors`, which turns that
-exception (and only that, plus the types a command names) into one line on stderr, ``<prog>: error: <message>``,
-and exit status 2, as argparse does for a bad argument. Any other exception is a bug and keeps its traceback.
+Each command's settings are a dataclass (fields made with :func:`setting`); :func:`parse_command` fills it from
+an optional YAML file and ``key=value`` overrides, with the trainer's strict loader (:mod:`sam2act_ms.utils.config`),
+and runs its ``check()``. The same names mean the same things in every command: ``tasks``, ``episodes``,
+``seed_start``, ``out``, ``workers``, ``shard``, ``device``.
 
-This module imports only the standard library, so a command can build its parser and answer ``--help`` before
-it imports torch, ManiSkill or the models.
+A command checks its input (config, paths, names, ranges, types) before the heavy work and reports a problem by
+raising :class:`InputError`; :func:`input_errors` turns that exception (and only that, plus the types a command
+names) into one line on stderr, ``python -m <command>: error: <message>``, and exit status 2. Any other exception is
+a bug and keeps its traceback.
+
+This module imports only the standard library (YAML and OmegaConf when a command line is parsed), so a command
+answers ``--help`` and bad input before it imports torch, ManiSkill or the models.
 """
 from __future__ import annotations
 
-import argparse
 import contextlib
+import dataclasses
 import sys
+import types
 from pathlib import Path
-from typing import Iterator
+from typing import Any, Callable, Iterable, Iterator, TypeVar
+
+T = TypeVar("T")
 
 
 class InputError(ValueError):
@@ -26,33 +35,111 @@ class MissingInputError(InputError, FileNotFoundError):
     """An input file or folder that does not exist (also a ``FileNotFoundError``)."""
 
 
-class HelpFormatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
-    """Keeps the layout of the description and epilog; appends ``(default: ...)`` to each option's help unless the
-    help already says its default (options whose default is None say what None means in their help)."""
-
-    def _get_help_string(self, action: argparse.Action) -> str:
-        text = action.help or ""
-        if action.required or action.default in (None, argparse.SUPPRESS) or "default" in text.lower():
-            return text
-        return super()._get_help_string(action)
+REQUIRED = "???"
+"""The default of a setting a command cannot run without (OmegaConf's mark for a mandatory value)."""
 
 
-def make_parser(prog: str, doc: str | None) -> argparse.ArgumentParser:
-    """An ``ArgumentParser`` named ``python -m <prog>``: the first paragraph of ``doc`` (the module docstring) is
-    the description, the rest the epilog, so each is printed once."""
-    head, _, rest = (doc or "").strip().partition("\n\n")
-    return argparse.ArgumentParser(prog=f"python -m {prog}", description=head, epilog=rest or None,
-                                   formatter_class=HelpFormatter)
+def setting(default: Any = REQUIRED, *, help: str, factory: Callable[[], Any] | None = None) -> Any:
+    """A field of a command's config: its default (or ``factory`` for a list; none: required) and the line
+    ``--help`` shows."""
+    if factory is not None:
+        return dataclasses.field(default_factory=factory, metadata={"help": help})
+    return dataclasses.field(default=default, metadata={"help": help})
+
+
+def parse_command(prog: str, doc: str | None, cls: type[T], argv: list[str] | None = None,
+                  load: Callable[[str | None, list[str]], T] | None = None) -> T:
+    """The one command-line style: ``python -m <prog> [--config FILE.yaml] [key=value ...]`` -> ``cls``.
+
+    ``cls`` is the command's dataclass config; a YAML file fills it first, then each ``key.sub=value`` (the value
+    read as YAML; a list as ``[a, b]`` or, for a list of strings, ``a,b``). Unknown keys, values of the wrong type
+    and the config's own ``check()`` (ranges, names) end the command with one line on stderr and status 2.
+    ``-h``/``--help`` prints ``doc``'s first paragraph, every key with its default and help, and the rest of
+    ``doc``. Only the standard library, YAML and OmegaConf are imported, so help and bad input answer before a
+    command imports torch or ManiSkill. ``load(config_path, overrides)`` replaces the YAML-and-overrides step
+    (the trainer's, whose YAML is required and whose checks read the demos)."""
+    from sam2act_ms.utils.config import apply_overrides, from_dict, keys_help, load_yaml
+
+    argv = sys.argv[1:] if argv is None else list(argv)
+    name = command_name(prog)
+    if "-h" in argv or "--help" in argv:
+        head, _, rest = (doc or "").strip().partition("\n\n")
+        print(f"usage: {name} [--config FILE.yaml] [key=value ...]\n\n{head}\n\n"
+              f"settings (key=value, the default shown):\n{keys_help(cls)}" + (f"\n\n{rest}" if rest else ""))
+        raise SystemExit(0)
+    with input_errors(name):
+        config_path, overrides = _split_argv(argv, cls)
+        overrides = _string_lists(cls, overrides)
+        if load is not None:
+            config = load(config_path, overrides)
+        else:
+            data = apply_overrides(load_yaml(config_path) if config_path else {}, overrides)
+            config = from_dict(cls, data, "")
+        check = getattr(config, "check", None)
+        if check is not None:
+            check()
+    return config
+
+
+def command_name(prog: str) -> str:
+    """How a user runs ``prog``: ``python -m <module>``, or ``python <path>`` for a script (``scripts/x.py``)."""
+    return f"python {prog}" if prog.endswith(".py") else f"python -m {prog}"
+
+
+def _split_argv(argv: list[str], cls: type) -> tuple[str | None, list[str]]:
+    config_path: str | None = None
+    overrides: list[str] = []
+    tokens = iter(argv)
+    for token in tokens:
+        if token == "--config":
+            config_path = next(tokens, None)
+            if config_path is None:
+                raise InputError("--config needs the path of a YAML file")
+        elif token.startswith("--config="):
+            config_path = token.removeprefix("--config=")
+        elif token.startswith("-"):
+            key = token.lstrip("-").partition("=")[0].replace("-", "_")
+            example = key if key in {f.name for f in dataclasses.fields(cls)} else dataclasses.fields(cls)[0].name
+            raise InputError(f"{token!r} is not an option: settings are key=value (e.g. {example}=...); "
+                             f"--help lists them")
+        else:
+            overrides.append(token)
+    return config_path, overrides
+
+
+def _string_lists(cls: type, overrides: list[str]) -> list[str]:
+    """``key=a,b`` as ``key=[a, b]`` where ``key`` (dotted through nested configs) is a list-of-strings field."""
+    import typing
+
+    def field_type(key: str) -> Any:
+        tp: Any = cls
+        for part in key.split("."):
+            if not dataclasses.is_dataclass(tp):
+                return None
+            tp = typing.get_type_hints(tp).get(part)
+            if typing.get_origin(tp) in (typing.Union, types.UnionType):  # Optional[...]
+                inner = [a for a in typing.get_args(tp) if a is not type(None)]
+                tp = inner[0] if len(inner) == 1 else None
+        return tp
+
+    out = []
+    for item in overrides:
+        key, eq, value = item.partition("=")
+        tp = field_type(key) if eq else None
+        listy = typing.get_origin(tp) in (list, tuple) and typing.get_args(tp)[:1] == (str,)
+        if listy and not value.lstrip().startswith("[") and value.strip() not in ("null", "~"):
+            item = f"{key}=[{', '.join(v.strip() for v in value.split(','))}]"
+        out.append(item)
+    return out
 
 
 @contextlib.contextmanager
-def input_errors(parser: argparse.ArgumentParser | str, *also: type[BaseException]) -> Iterator[None]:
+def input_errors(prog: str, *also: type[BaseException]) -> Iterator[None]:
     """Inside: an :class:`InputError` (or one of ``also``) ends the command with one line on stderr and status 2.
-    ``parser``: the command's parser, or its name (``python -m ...``) where it has no argparse parser."""
+    ``prog``: the command as a user types it (``python -m tasks.generate``)."""
     try:
         yield
     except (InputError, *also) as e:
-        prog = parser if isinstance(parser, str) else parser.prog
         sys.stderr.write(f"{prog}: error: {one_line(e)}\n")
         raise SystemExit(2) from None
 
@@ -61,43 +148,45 @@ def one_line(error: BaseException) -> str:
     return " ".join(str(error).split()) or type(error).__name__
 
 
-def _int_at_least(minimum: int):
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {value}")
-        return value
-
-    parse.__name__ = f"integer >= {minimum}"
-    return parse
+def at_least(name: str, value: int | float | None, minimum: int | float) -> None:
+    """Raise :class:`InputError` ``"<name> must be >= <minimum>, got <value>"`` unless ``value`` (None: unset, fine)
+    is at least ``minimum``."""
+    if value is not None and value < minimum:
+        raise InputError(f"{name} must be >= {minimum}, got {value}")
 
 
-positive_int = _int_at_least(1)
-"""argparse ``type=``: an integer >= 1."""
-non_negative_int = _int_at_least(0)
-"""argparse ``type=``: an integer >= 0."""
+def one_of(name: str, value: Any, allowed: Iterable[Any]) -> None:
+    """Raise :class:`InputError` naming ``value`` and the allowed values unless ``value`` is one of them."""
+    allowed = list(allowed)
+    if value not in allowed:
+        raise InputError(f"{name}={value!r} is not one of {allowed}")
+
+
+def some_of(name: str, values: list[Any] | tuple[Any, ...], allowed: Iterable[Any]) -> None:
+    """Raise :class:`InputError` unless ``values`` is a non-empty list of which each is one of ``allowed``."""
+    allowed = list(allowed)
+    if not values:
+        raise InputError(f"{name} is empty: name at least one of {allowed}")
+    for value in values:
+        one_of(name, value, allowed)
 
 
 SHARD_FORM = "K/N with 0 <= K < N (K the 0-based shard index, N the number of shards), e.g. 0/4"
 
 
-def shard_spec(text: str) -> tuple[int, int]:
-    """argparse ``type=``: ``"K/N"`` -> ``(K, N)``, shard K of N, 0-based (``"0/2"`` and ``"1/2"`` are the two
-    halves; the tasks of a SLURM array ``--array=0-7`` pass ``$SLURM_ARRAY_TASK_ID/8``)."""
-    index, slash, count = text.partition("/")
+def parse_shard(text: str | None, name: str = "shard") -> tuple[int, int] | None:
+    """``"K/N"`` -> ``(K, N)``, shard K of N, 0-based (``"0/2"`` and ``"1/2"`` are the two halves; the tasks of a
+    SLURM array ``--array=0-7`` pass ``shard=$SLURM_ARRAY_TASK_ID/8``); None -> None (every seed)."""
+    if text is None:
+        return None
+    index, slash, count = str(text).partition("/")
     try:
         k, n = int(index), int(count)
     except ValueError:
         k, n = -1, 0
     if not slash or not 0 <= k < n:
-        raise argparse.ArgumentTypeError(f"expected {SHARD_FORM}, got {text!r}")
+        raise InputError(f"{name}={text!r}: expected {SHARD_FORM}")
     return k, n
-
-
-shard_spec.__name__ = "K/N"
 
 
 def shard_seeds(seed_start: int, count: int, shard: tuple[int, int] | None) -> range:

@@ -9,6 +9,7 @@ missing file is also a ``FileNotFoundError``), which the command lines print as 
 from __future__ import annotations
 
 import dataclasses
+import json
 import types
 import typing
 from pathlib import Path
@@ -21,23 +22,26 @@ from sam2act_ms.utils.cli import InputError, MissingInputError
 T = TypeVar("T")
 
 
-def from_dict(cls: type[T], data: dict[str, Any] | None, path: str = "") -> T:
+def from_dict(cls: type[T], data: dict[str, Any] | None, path: str | None = None) -> T:
     """Build dataclass ``cls`` from a (nested) dict: ``data`` merged over ``cls``'s OmegaConf structured config,
     which rejects unknown keys and values of the wrong type; OmegaConf's errors become one-line ``InputError``s that
-    name the key, the value and what it needs (unknown keys: the allowed ones)."""
+    name the key, the value and what it needs (unknown keys: the allowed ones). ``path`` prefixes the keys in the
+    messages (None: the class name; "": the bare keys, as a command line spells them)."""
     from omegaconf import OmegaConf
     from omegaconf.errors import ConfigKeyError, MissingMandatoryValue, OmegaConfBaseException
 
-    where = path or cls.__name__
+    where = cls.__name__ if path is None else path
     try:
         built = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(cls), data or {}))
     except ConfigKeyError as e:
         parent, _, key = (e.full_key or "").rpartition(".")
         allowed = sorted(f.name for f in dataclasses.fields(e.object_type)) if dataclasses.is_dataclass(
             e.object_type) else []
+        if not _join(where, parent):
+            raise InputError(f"unknown setting {key!r}; allowed: {allowed}") from None
         raise InputError(f"unknown config key(s) [{key!r}] in {_join(where, parent)}; allowed: {allowed}") from None
     except MissingMandatoryValue as e:
-        raise InputError(f"{_join(where, e.full_key)} is required and has no default") from None
+        raise InputError(f"{_join(where, e.full_key)} is required (give {e.full_key}=...)") from None
     except OmegaConfBaseException as e:
         raise _value_error(cls, data or {}, e.full_key or "", where) from None
     raw = OmegaConf.to_container(data) if OmegaConf.is_config(data) else (data or {})
@@ -74,7 +78,7 @@ def _check_scalars(tp: Any, value: Any, path: str) -> None:
 
 
 def _join(where: str, key: str) -> str:
-    return f"{where}.{key}" if key else where
+    return f"{where}.{key}" if key and where else (key or where)
 
 
 def _value_error(cls: type, data: dict[str, Any], full_key: str, where: str) -> InputError:
@@ -150,6 +154,40 @@ def _retuple(tp: Any, value: Any, path: str) -> Any:
         item = (typing.get_args(tp) or (Any, Any))[1]
         return {k: _retuple(item, v, f"{path}.{k}") for k, v in value.items()}
     return value
+
+
+def keys_help(cls: type) -> str:
+    """Every key of dataclass config ``cls`` (nested ones dotted) with its default as ``key=value`` would set it,
+    one per line, each followed by its field's ``metadata["help"]`` where it has one (for ``--help``)."""
+    import textwrap
+
+    def flow(value: Any) -> str:
+        if value is dataclasses.MISSING or value == "???":
+            return "???  (required)"
+        plain = json.loads(json.dumps(value, default=str))  # tuples as lists, paths as strings
+        text = yaml.safe_dump(plain, default_flow_style=True, width=10_000).strip()
+        return text.removesuffix("...").strip()
+
+    def walk(tp: type, values: Any, prefix: str) -> list[str]:
+        lines: list[str] = []
+        hints = typing.get_type_hints(tp)
+        for f in dataclasses.fields(tp):
+            if values is not None:
+                default = getattr(values, f.name)
+            elif f.default_factory is not dataclasses.MISSING:
+                default = f.default_factory()
+            else:
+                default = f.default
+            sub = _strip_optional(hints[f.name])
+            if dataclasses.is_dataclass(sub) and (default is dataclasses.MISSING or dataclasses.is_dataclass(default)):
+                lines += walk(sub, None if default is dataclasses.MISSING else default, f"{prefix}{f.name}.")
+                continue
+            lines.append(f"  {prefix}{f.name}={flow(default)}")
+            if f.metadata.get("help"):
+                lines += textwrap.wrap(f.metadata["help"], 100, initial_indent=" " * 6, subsequent_indent=" " * 6)
+        return lines
+
+    return "\n".join(walk(cls, None, ""))
 
 
 def to_dict(cfg: Any) -> dict[str, Any]:

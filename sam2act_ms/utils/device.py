@@ -14,7 +14,7 @@ DEVICES = ("auto", "cpu", "cuda")
 def resolve_device(device: str, what: str = "device", index: int | None = None) -> "torch.device":
     """``auto``: CUDA when a device is available, else the CPU; ``cpu``; ``cuda`` (InputError when no CUDA device is
     available). ``index``: the CUDA device's index (a distributed rank's local GPU); ``what`` names the setting in
-    the error (``run.device``, ``--device``). Raises :class:`InputError` for any other value."""
+    the error (``run.device``, ``device``). Raises :class:`InputError` for any other value."""
     import torch  # here, so that a command line can import this before it parses its arguments
 
     if device not in DEVICES:

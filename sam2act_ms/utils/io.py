@@ -1,4 +1,5 @@
-"""Atomic file writes: a crash or Ctrl-C never leaves a partial file under the final name."""
+"""Atomic file writes (a crash or Ctrl-C never leaves a partial file under the final name), and the format-version
+check of the files the project reads back."""
 from __future__ import annotations
 
 import contextlib
@@ -8,6 +9,8 @@ import os
 import tempfile
 from pathlib import Path
 from typing import Any, Iterator
+
+from sam2act_ms.utils.cli import InputError
 
 
 @contextlib.contextmanager
@@ -49,3 +52,11 @@ def sha256_file(path: str | Path) -> str:
         for block in iter(lambda: f.read(1 << 20), b""):
             digest.update(block)
     return digest.hexdigest()
+
+
+def require_format_version(record: Any, expected: int, where: str | Path, remake: str) -> None:
+    """Raise :class:`InputError` unless ``record`` (a dict read back from ``where``) has ``format_version``
+    ``expected``: a reader never guesses at another version; ``remake`` says how to make the file anew."""
+    found = record.get("format_version") if isinstance(record, dict) else None
+    if found != expected:
+        raise InputError(f"{where} is of format_version {found!r}; this code reads {expected}: {remake}")

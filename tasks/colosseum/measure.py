@@ -1,7 +1,7 @@
 """Demonstrator success, keyframes and time per demo for The Colosseum suite, on seeds no test uses.
 
-    python -m tasks.colosseum.measure --seeds 100 --seed-start 600000 [--tasks ...] [--workers 2]
-                                      [--json results/colosseum_demonstrators.json]
+    python -m tasks.colosseum.measure [episodes=100] [seed_start=600000] [tasks=CloseBox-v1,...] [workers=2]
+        [out=results/colosseum_demonstrators.json]
 
 Each task's demonstrator runs state-only through the same recorder as ``tasks.generate`` (variation
 ``seed % variations``, as generate gives it, and the same step budget, ``DemoRecorder.max_steps``), and the
@@ -12,22 +12,41 @@ that stops on the budget, raises, or returns False) has its reason in the JSON, 
 """
 from __future__ import annotations
 
-import multiprocessing
 import resource
 import sys
 import time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import gymnasium as gym
 import numpy as np
 
-import tasks
 from sam2act_ms.data.seeds import COLOSSEUM_CHECK_SEED_START
-from sam2act_ms.data.episode import Keyframes
-from sam2act_ms.utils.cli import make_parser, positive_int
-from sam2act_ms.utils.io import write_json_atomic
-from tasks.base import balanced_variation
-from tasks.recording.recorder import DemoRecorder
-from tasks.solvers.registry import get_demonstrator
+from sam2act_ms.data.task_ids import COLOSSEUM_TASKS
+from sam2act_ms.utils.cli import at_least, check_output_file, parse_command, setting, some_of
+
+if TYPE_CHECKING:
+    from tasks.recording.recorder import DemoRecorder
+
+PROG = "tasks.colosseum.measure"
+
+
+@dataclass
+class MeasureConfig:
+    tasks: list[str] = setting(factory=lambda: list(COLOSSEUM_TASKS), help="Colosseum tasks to measure")
+    episodes: int = setting(100, help="seeds per task, from seed_start")
+    seed_start: int = setting(COLOSSEUM_CHECK_SEED_START,
+                              help="first seed (the Colosseum demonstrator checks' range: seeds no test uses)")
+    workers: int = setting(1, help="processes, each running whole chunks of seeds")
+    out: str | None = setting(None, help="also write the summary JSON here, atomically (null: the table only)")
+
+    def check(self) -> None:
+        some_of("tasks", self.tasks, COLOSSEUM_TASKS)
+        at_least("episodes", self.episodes, 1)
+        at_least("seed_start", self.seed_start, 0)
+        at_least("workers", self.workers, 1)
+        if self.out is not None:
+            check_output_file(self.out, "out")
+
 
 _RECORDERS: dict[str, DemoRecorder] = {}
 
@@ -35,6 +54,14 @@ _RECORDERS: dict[str, DemoRecorder] = {}
 def run_seeds(job: tuple[str, list[int]]) -> tuple[str, list[dict]]:
     """One row per seed: seed, success, keyframes (solved demos only), seconds, the process's peak resident memory
     so far (MiB) and, for a failed seed that raised, the reason."""
+    import gymnasium as gym
+
+    import tasks.envs  # noqa: F401  (registers the task pack)
+    from sam2act_ms.data.episode import Keyframes
+    from tasks.base import balanced_variation
+    from tasks.recording.recorder import DemoRecorder
+    from tasks.solvers.registry import get_demonstrator
+
     env_id, seeds = job
     if env_id not in _RECORDERS:
         _RECORDERS[env_id] = DemoRecorder(gym.make(env_id, obs_mode="state_dict", render_backend="none",
@@ -77,37 +104,33 @@ def summarize(rows: list[dict]) -> dict:
     }
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = make_parser("tasks.colosseum.measure", __doc__)
-    parser.add_argument("--tasks", nargs="+", default=list(tasks.COLOSSEUM_TASKS), choices=list(tasks.COLOSSEUM_TASKS))
-    parser.add_argument("--seeds", type=positive_int, default=100, help="seeds per task")
-    parser.add_argument("--seed-start", type=int, default=COLOSSEUM_CHECK_SEED_START,
-                        help="first seed (default: the Colosseum demonstrator checks' range)")
-    parser.add_argument("--workers", type=positive_int, default=1, help="processes, each running whole chunks")
-    parser.add_argument("--json", default=None, help="also write the summary here (atomically)")
-    args = parser.parse_args(argv)
-    seeds = list(range(args.seed_start, args.seed_start + args.seeds))
+def main(argv: list[str] | None = None) -> int:
+    config = parse_command(PROG, __doc__, MeasureConfig, argv)
+    import multiprocessing
+
+    from sam2act_ms.utils.io import write_json_atomic
+
+    seeds = list(range(config.seed_start, config.seed_start + config.episodes))
     chunk = max(1, -(-len(seeds) // 4))
-    jobs = [(t, seeds[i:i + chunk]) for t in args.tasks for i in range(0, len(seeds), chunk)]
+    jobs = [(t, seeds[i:i + chunk]) for t in config.tasks for i in range(0, len(seeds), chunk)]
     start = time.time()
     # A fresh process per chunk (maxtasksperchild=1), so that a chunk's peak memory is its task's alone.
-    pool = multiprocessing.get_context("spawn").Pool(args.workers, maxtasksperchild=1)
-    outcomes = pool.imap_unordered(run_seeds, jobs)
     rows: dict[str, list[dict]] = {}
-    for done, (env_id, part) in enumerate(outcomes, 1):
-        rows.setdefault(env_id, []).extend(part)
-        print(f"[{done}/{len(jobs)}] {env_id}: {sum(r['success'] for r in part)}/{len(part)} "
-              f"({time.time() - start:.0f} s)", file=sys.stderr, flush=True)
-    summary = {t: summarize(sorted(rows[t], key=lambda r: r["seed"])) for t in args.tasks}
+    with multiprocessing.get_context("spawn").Pool(config.workers, maxtasksperchild=1) as pool:
+        for done, (env_id, part) in enumerate(pool.imap_unordered(run_seeds, jobs), 1):
+            rows.setdefault(env_id, []).extend(part)
+            print(f"[{done}/{len(jobs)}] {env_id}: {sum(r['success'] for r in part)}/{len(part)} "
+                  f"({time.time() - start:.0f} s)", file=sys.stderr, flush=True)
+    summary = {t: summarize(sorted(rows[t], key=lambda r: r["seed"])) for t in config.tasks}
     print("| task | succeeded | success_rate | keyframes_mean | seconds per demo | slowest (seed: s) | peak MiB |\n"
           "|---|---|---|---|---|---|---|")
     for t, s in summary.items():
         print(f"| `{t}` | {s['succeeded']}/{s['episodes']} | {s['success_rate']:.2f} | {s['keyframes_mean']} | "
               f"{s['seconds_per_demo']:.2f} | {s['slowest_seed']}: {s['slowest_seconds']:.1f} | {s['peak_mib']:.0f} |")
-    pool.close()
-    if args.json:
-        write_json_atomic(args.json, {"seeds": [seeds[0], seeds[-1]], "workers": args.workers, "tasks": summary})
+    if config.out:
+        write_json_atomic(config.out, {"seeds": [seeds[0], seeds[-1]], "workers": config.workers, "tasks": summary})
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -16,7 +16,6 @@ import os
 from pathlib import Path
 from typing import Callable
 
-import cv2
 import numpy as np
 
 from sam2act_ms.utils.io import write_bytes_atomic
@@ -249,6 +248,8 @@ def texture_path(index: int, repeat: int = 1) -> Path:
     tiling = "" if repeat == 1 else f"_x{repeat}"
     path = texture_cache_dir() / f"v{LIBRARY_VERSION}_{index:03d}_{texture_family(index)}{tiling}.png"
     if not path.is_file():
+        import cv2  # here, not at the top: the command lines read the factor names before they import OpenCV
+
         image = np.tile(make_texture(index), (repeat, repeat, 1))
         ok, buffer = cv2.imencode(".png", cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
         if not ok:

@@ -4,7 +4,7 @@ A demonstrator gets a :class:`~tasks.recording.recorder.DemoRecorder` around a s
 optional variation. It resets the env itself (``env.reset(seed=seed, options={"variation": variation})``
 or without options when ``variation`` is None), drives it to completion and returns whether it solved
 the task. Task modules register theirs with ``@register_demonstrator("TaskId-v1")`` at import time;
-``import tasks`` must import them.
+``import tasks.envs`` imports them.
 """
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ if TYPE_CHECKING:
 Demonstrator = Callable[["DemoRecorder", int, "int | None"], bool]
 
 _DEMONSTRATORS: dict[str, Demonstrator] = {}
-_BUILTIN_MODULES = ("tasks", "tasks.solvers.pick_cube")
+_BUILTIN_MODULES = ("tasks.envs", "tasks.solvers.pick_cube")
 """Imported on first lookup: the project's task pack and the PickCube-v1 reference demonstrator."""
 
 
@@ -58,12 +58,12 @@ def check_task(task: str, variation: int | None = None) -> None:
         registered = "registered with ManiSkill but has no demonstrator" if task in REGISTERED_ENVS else "unknown"
         raise InputError(f"task {task!r} is {registered}; registered tasks: {known}")
     if task not in REGISTERED_ENVS:
-        raise ValueError(f"task {task!r} has a demonstrator but no ManiSkill env; did `import tasks` register it?")
+        raise ValueError(f"task {task!r} has a demonstrator but no ManiSkill env; did `import tasks.envs` register it?")
     if variation is not None:
         env = gym.make(task, obs_mode="none", render_backend="none")
         count = getattr(env.unwrapped, "num_variations", None)
         env.close()
         if count is None:
-            raise InputError(f"task {task!r} has no variations; leave --variation out")
+            raise InputError(f"task {task!r} has no variations; leave variation out (null)")
         if not 0 <= variation < count:
             raise InputError(f"variation {variation} out of range for {task}: allowed 0..{count - 1}")

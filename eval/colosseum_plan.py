@@ -1,0 +1,83 @@
+"""What ``scripts/colosseum.sh`` runs for The Colosseum result: the settings to evaluate and the tasks each applies
+to (``python -m eval.colosseum plan=true``), and whether published weights can be evaluated instead of training
+anew (``python -m eval.colosseum reusable=WEIGHTS``)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from sam2act_ms.data.task_ids import COLOSSEUM_TASKS
+from sam2act_ms.utils.cli import InputError
+
+
+def check_suite_tasks(tasks: list[str]) -> None:
+    """:class:`InputError` unless ``tasks`` are distinct tasks of The Colosseum suite (no heavy import)."""
+    if not tasks:
+        raise InputError(f"tasks names no task; The Colosseum suite: {', '.join(COLOSSEUM_TASKS)}")
+    for task in tasks:
+        if task not in COLOSSEUM_TASKS:
+            raise InputError(f"tasks: {task!r} is not a task of The Colosseum suite; valid: "
+                             f"{', '.join(COLOSSEUM_TASKS)}")
+    repeated = sorted({t for t in tasks if tasks.count(t) > 1})
+    if repeated:
+        raise InputError(f"tasks names {', '.join(repeated)} more than once")
+
+
+def evaluation_plan(tasks: list[str], settings: list[str] | None = None) -> list[tuple[str, list[str]]]:
+    """``[(setting, [the tasks of tasks it applies to]), ...]`` in SETTINGS order: ``none``, every factor that
+    applies to at least one of ``tasks``, ``all``; or only ``settings``, each of which must apply somewhere."""
+    check_suite_tasks(tasks)
+    from tasks.perturbations.config import applicable_factors
+    from tasks.perturbations.factors import ALL, NONE, SETTINGS
+
+    applicable = {t: applicable_factors(t) for t in tasks}
+    if settings is not None:
+        unknown = [s for s in settings if s not in SETTINGS]
+        if unknown or not settings:
+            raise InputError(f"settings: unknown setting(s) {unknown}; valid: {', '.join(SETTINGS)}")
+    plan = []
+    for setting in SETTINGS:
+        if settings is not None and setting not in settings:
+            continue
+        where = [t for t in tasks if setting == NONE or (setting == ALL and applicable[t]) or setting in applicable[t]]
+        if where:
+            plan.append((setting, where))
+        elif settings is not None:
+            raise InputError(f"settings: {setting} applies to none of {', '.join(tasks)}")
+    return plan
+
+
+def reusable_weights(weights: str | Path, tasks: list[str], steps: int, train_episodes: int) -> str | None:
+    """None when the published ``weights`` are a stage-1 policy trained on ``tasks`` (in that order) for ``steps``
+    steps on ``train_episodes`` demos per task by the code checked out now; else why not.
+
+    "The code checked out now" can only be told by the git commit (``sam2act_ms.utils.provenance.code_state``):
+    both the training's and the current work tree must be at the same commit and not differ from it. The demos'
+    demonstrator versions follow from the commit (``tasks.generate`` remakes demos of other code)."""
+    from sam2act_ms.models.published import check_published
+    from sam2act_ms.utils.provenance import code_state
+
+    path = Path(weights)
+    if not path.is_file():
+        return f"{path} does not exist"
+    try:
+        record = check_published(path)
+    except InputError as e:
+        return str(e)
+    config = record.get("training_config") or {}
+    data, run = config.get("data") or {}, config.get("run") or {}
+    wanted = {"stage": ("stage1", record.get("stage")), "data.tasks": (list(tasks), list(data.get("tasks") or [])),
+              "run.steps": (steps, run.get("steps")),
+              "data.episodes_per_task": (train_episodes, data.get("episodes_per_task"))}
+    for key, (want, got) in wanted.items():
+        if want != got:
+            return f"{path} has {key}={got!r}, not {want!r}"
+    trained, now = (record.get("code") or {}).get("training") or {}, code_state()
+    if not now.get("commit"):
+        return "the current code has no git commit to compare with"
+    if now.get("dirty"):
+        return f"the work tree differs from its commit {now['commit'][:7]}, so it cannot be matched"
+    if trained.get("commit") != now["commit"] or trained.get("dirty") is not False:
+        return (f"{path} was trained by commit {str(trained.get('commit'))[:7]}"
+                f"{' (dirty)' if trained.get('dirty') else ''}, not by {now['commit'][:7]}")
+    return None
+
