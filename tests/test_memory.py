@@ -23,6 +23,14 @@ def fill(memory: CoarseMemory, bank: MemoryBank, steps: int, b: int = 2, seed: i
         bank.push(memory.encode(x, torch.randn(b, bank.num_views, *HEATMAP)))
 
 
+def two_step_bank() -> tuple[CoarseMemory, MemoryBank, torch.Tensor]:
+    """A small memory, its 3-view bank holding two steps' memories and a query (2, 3, C, *GRID) of other tokens."""
+    memory = small_memory()
+    bank = memory.new_bank(3)
+    fill(memory, bank, 2)
+    return memory, bank, tokens(seed=10)
+
+
 def test_empty_bank_is_identity():
     memory = small_memory()
     bank = memory.new_bank(3)
@@ -31,10 +39,7 @@ def test_empty_bank_is_identity():
 
 
 def test_memories_change_the_tokens():
-    memory = small_memory()
-    bank = memory.new_bank(3)
-    fill(memory, bank, 2)
-    x = tokens(seed=10)
+    memory, bank, x = two_step_bank()
     with torch.no_grad():
         y = memory.condition(x, bank)
     assert y.shape == x.shape
@@ -51,14 +56,11 @@ def test_fifo_keeps_newest_entries_oldest_first():
 
 
 def test_temporal_embedding_is_the_only_order_signal():
-    memory = small_memory()
-    bank = memory.new_bank(3)
-    fill(memory, bank, 2)
+    memory, bank, x = two_step_bank()
     swapped = memory.new_bank(3)  # the same two memories, in the opposite order
     stacked = [torch.stack([bank.memories(v)[i] for v in range(3)], 1) for i in range(2)]
     swapped.push(stacked[1])
     swapped.push(stacked[0])
-    x = tokens(seed=10)
     with torch.no_grad():
         assert not torch.allclose(memory.condition(x, bank), memory.condition(x, swapped), atol=1e-5)
         memory.temporal_pos.zero_()
@@ -66,10 +68,7 @@ def test_temporal_embedding_is_the_only_order_signal():
 
 
 def test_banks_are_separate_per_view():
-    memory = small_memory()
-    bank = memory.new_bank(3)
-    fill(memory, bank, 2)
-    x = tokens(seed=10)
+    memory, bank, x = two_step_bank()
     with torch.no_grad():
         full = memory.condition(x, bank)
         bank.clear(view=1)
@@ -134,10 +133,7 @@ def test_rope_grid_matches_non_square_token_grid():
 
 
 def test_batch_items_are_independent():
-    memory = small_memory()
-    bank = memory.new_bank(3)
-    fill(memory, bank, 2)
-    x = tokens(seed=10)
+    memory, bank, x = two_step_bank()
     with torch.no_grad():
         y = memory.condition(x, bank)
         solo = memory.new_bank(3)

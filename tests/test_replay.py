@@ -183,3 +183,20 @@ def test_a_damaged_episode_is_refused_by_the_build(memorybench_demos, tmp_path):
     with pytest.raises(CorruptEpisodeError, match="seed_0000001.h5: size or sha256 differs"):
         build_replay([demos / "ReopenDrawer-v1"], tmp_path / "r", CAMERAS, starts_every=20, progress=False)
     assert not (tmp_path / "r").exists() and not list(tmp_path.glob(".r.partial*"))
+
+
+def test_the_bench_profiles_whole_training_steps_by_operator(replay):
+    """``trainer.bench``'s operator table covers forward, backward and the optimizer, ranked by self CPU time."""
+    from pathlib import Path
+
+    from sam2act_ms.models.config import load_model_config
+    from trainer.bench import top_operators
+
+    config = load_model_config(Path(__file__).resolve().parents[1] / "configs/model/sam2act_cpu.yaml")
+    rows = top_operators(replay, config, batch_size=2, steps=1, top=10_000)
+    names, self_ms, shares = [r[0] for r in rows], [r[1] for r in rows], [r[2] for r in rows]
+    assert self_ms == sorted(self_ms, reverse=True) and min(self_ms) > 0
+    assert sum(shares) == pytest.approx(1.0)
+    assert any(name.endswith("convolution_backward") for name in names), names[:20]
+    assert any(name.startswith("Optimizer.step") for name in names), names[:20]
+    assert top_operators(replay, config, batch_size=2, steps=1, top=3)[0][0] in names[:3]

@@ -9,7 +9,9 @@ forward split into coarse rendering, the coarse SAM2 encoder, the coarse MVT (en
 (zoomed rendering, encoder, MVT, heads), then loss + backward + optimizer step. Each part is timed by process CPU
 time (summed over threads: stable on a shared machine) and wall time; medians over ``repeats`` steps after one
 warm-up. The forward parts are timed in a separate no-grad pass of the same batch, so backward is the full step
-minus that forward. Prints a Markdown table per thread count.
+minus that forward. Prints a Markdown table per thread count, then (``operators=N``) the N operators with the most
+self CPU time in ``repeats`` whole training steps under ``torch.profiler`` (forward ops by their aten name,
+backward ones by their autograd node), per step.
 """
 from __future__ import annotations
 
@@ -37,6 +39,8 @@ class BenchConfig:
     batch_size: int = setting(8, help="transitions per step")
     threads: list[int] = setting(factory=lambda: [1, 2], help="torch CPU thread counts, one table each")
     repeats: int = setting(5, help="timed steps (median), after one warm-up")
+    operators: int = setting(15, help="the top N operators by self CPU time of a training step, from torch.profiler "
+                                      "at the first thread count (0: no operator table)")
 
     def check(self) -> None:
         check_input_file(self.model, "model")
@@ -48,6 +52,7 @@ class BenchConfig:
         for threads in self.threads:
             at_least("threads", threads, 1)
         at_least("repeats", self.repeats, 1)
+        at_least("operators", self.operators, 0)
 
 
 def _timed(fn: Callable[[], object]) -> tuple[object, float, float]:
@@ -56,21 +61,61 @@ def _timed(fn: Callable[[], object]) -> tuple[object, float, float]:
     return out, time.perf_counter() - start, time.process_time() - start_cpu
 
 
+def _fresh_training(replay: KeyframeReplay, cfg: SAM2ActConfig, batch_size: int) -> tuple:
+    """(policy, AdamW, transition buffer, augmentation generator), seeded: a fresh stage-1 training."""
+    import torch
+
+    from sam2act_ms.models.policy import build_policy
+
+    torch.manual_seed(0)
+    policy = build_policy(cfg).train()
+    optimizer = torch.optim.AdamW([p for p in policy.parameters() if p.requires_grad], lr=1e-4)
+    buffer = replay.transition_buffer(batch_size, torch.Generator().manual_seed(0))
+    return policy, optimizer, buffer, torch.Generator().manual_seed(1)
+
+
+def top_operators(replay: KeyframeReplay, cfg: SAM2ActConfig, batch_size: int, steps: int,
+                  top: int) -> list[tuple[str, float, float, int]]:
+    """-> [(operator, self CPU ms per step, share of all self CPU time, calls per step)] of the ``top`` operators
+    of ``steps`` whole training steps (draw, batch, forward, backward, optimizer) after one warm-up."""
+    import torch
+    from torch.profiler import ProfilerActivity
+    from torch.profiler import profile as torch_profile
+
+    from trainer.batch import model_batch
+    from trainer.config import AugmentConfig
+
+    policy, optimizer, buffer, generator = _fresh_training(replay, cfg, batch_size)
+
+    def train_step() -> None:
+        batch = model_batch(buffer.sample(), replay.instructions, policy.instructions, cfg, AugmentConfig(),
+                            generator, torch.device("cpu"))
+        optimizer.zero_grad(set_to_none=True)
+        loss, _ = policy.compute_loss(batch)
+        loss.backward()
+        optimizer.step()
+
+    train_step()
+    with torch_profile(activities=[ProfilerActivity.CPU]) as prof:
+        for _ in range(steps):
+            train_step()
+    events = [e for e in prof.key_averages() if e.self_cpu_time_total > 0]
+    total = sum(e.self_cpu_time_total for e in events)
+    ranked = sorted(events, key=lambda e: e.self_cpu_time_total, reverse=True)[:top]
+    return [(e.key, e.self_cpu_time_total / steps / 1e3, e.self_cpu_time_total / total, round(e.count / steps))
+            for e in ranked]
+
+
 def profile(replay: KeyframeReplay, cfg: SAM2ActConfig, batch_size: int,
             repeats: int) -> dict[str, tuple[float, float]]:
     """-> {part: (median wall s, median CPU s)} of one training step at ``batch_size`` of a fresh policy of
     ``cfg`` on ``replay``."""
     import torch
 
-    from sam2act_ms.models.policy import build_policy
     from trainer.batch import model_batch
     from trainer.config import AugmentConfig
 
-    torch.manual_seed(0)
-    policy = build_policy(cfg).train()
-    optimizer = torch.optim.AdamW([p for p in policy.parameters() if p.requires_grad], lr=1e-4)
-    buffer = replay.transition_buffer(batch_size, torch.Generator().manual_seed(0))
-    generator = torch.Generator().manual_seed(1)
+    policy, optimizer, buffer, generator = _fresh_training(replay, cfg, batch_size)
     parts: dict[str, list[tuple[float, float]]] = {}
 
     def record(name: str, wall: float, cpu: float) -> None:
@@ -131,6 +176,14 @@ def main(argv: list[str] | None = None) -> int:
         print("| part | wall ms | CPU ms | share of the step's CPU time |\n|---|---|---|---|")
         for name, (wall, cpu) in result.items():
             print(f"| {name} | {1e3 * wall:.0f} | {1e3 * cpu:.0f} | {100 * cpu / step_cpu:.0f}% |")
+    if config.operators:
+        torch.set_num_threads(config.threads[0])
+        rows = top_operators(replay, cfg, config.batch_size, config.repeats, config.operators)
+        print(f"\ntorch.profiler, {config.threads[0]} thread(s), batch {config.batch_size}, {config.repeats} steps: "
+              f"the top {len(rows)} operators by self CPU time\n")
+        print("| operator | self CPU ms per step | share | calls per step |\n|---|---|---|---|")
+        for name, ms, share, calls in rows:
+            print(f"| `{name}` | {ms:.1f} | {100 * share:.1f}% | {calls} |")
     return 0
 
 

@@ -29,9 +29,10 @@ import torch
 from sam2act_ms.utils.cli import InputError, MissingInputError, one_line
 from sam2act_ms.utils.io import require_format_version
 
-from .policy import SAM2ActPolicy
+from .config import model_config_from_dict
+from .policy import SAM2ActPolicy, build_policy
 from .published import is_safetensors, read_published
-from .sam2act_plus import SAM2ActPlus
+from .sam2act_plus import SAM2ActPlus, build_sam2act_plus, plus_config_from_dict
 
 STAGES = ("stage1", "stage2")
 CHECKPOINT_FORMAT_VERSION = 1
@@ -102,5 +103,15 @@ def load_policy(path: str | Path, device: str | torch.device = "cpu") -> tuple[S
     """A stage-1 (SAM2Act) or stage-2 (SAM2Act+) checkpoint or published weights -> the policy (a
     ``protocol.KeyframePolicy``) in eval mode on ``device`` and :func:`checkpoint_info`."""
     state = load_checkpoint(path)
-    cls = SAM2ActPolicy if state["stage"] == "stage1" else SAM2ActPlus
-    return cls.from_state(state, path).to(device).eval(), checkpoint_info(state)
+    return policy_from_state(state).to(device).eval(), checkpoint_info(state)
+
+
+def policy_from_state(state: dict) -> SAM2ActPolicy | SAM2ActPlus:
+    """The network of a checkpoint record (:func:`load_checkpoint`), its weights loaded: SAM2Act for a ``stage1``
+    record, SAM2Act+ for a ``stage2`` one."""
+    if state["stage"] == "stage1":
+        network = build_policy(model_config_from_dict(state["model_config"]))
+    else:
+        network = build_sam2act_plus(plus_config_from_dict(state["model_config"]))
+    network.load_state_dict(state["model"])
+    return network

@@ -23,7 +23,6 @@ import dataclasses
 import functools
 import logging
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Callable, Iterator, Mapping
 
 import torch
@@ -37,9 +36,8 @@ from sam2act_ms.geometry import (CubeNormalizer, HeatmapTo3D, OrthoRenderer, Sce
 from sam2act_ms.geometry.rotation import bins_to_quaternion, quaternion_to_bins
 
 from sam2act_ms.data.episode import map_nested
-from sam2act_ms.utils.cli import InputError
 
-from .config import SAM2ActConfig, model_config_from_dict
+from .config import SAM2ActConfig
 from .inputs import model_inputs
 from .language import InstructionEmbeddings
 from .mvt import BranchFeatures, MVTBranch
@@ -269,15 +267,6 @@ class SAM2ActPolicy(nn.Module):
             out = self(batch, use_targets=False, coarse=None if coarse_step is None else coarse_step(batch))
         self.keyframe_index += 1
         return KeyframePrediction.from_output(out)
-
-    @classmethod
-    def from_state(cls, state: dict, path: str | Path = "checkpoint") -> "SAM2ActPolicy":
-        if state["stage"] != "stage1":
-            raise InputError(f"{path} is a {state['stage']} checkpoint; SAM2ActPolicy loads stage1 ones "
-                             "(SAM2ActPlus does; checkpoint.load_policy loads either)")
-        policy = build_policy(model_config_from_dict(state["model_config"]))
-        policy.load_state_dict(state["model"])
-        return policy
 
     def batch_from_obs(self, obs: Mapping[str, Any], instruction: str, device: torch.device) -> TensorDict:
         """The model-input part of a batch from a ManiSkill observation at the current keyframe index

@@ -149,15 +149,6 @@ class SAM2ActPlus(nn.Module):
         with eval_mode(self):
             return self.policy.predict_keyframe(obs, instruction, coarse_step=self.forward_coarse)
 
-    @classmethod
-    def from_state(cls, state: dict, path: str | Path = "checkpoint") -> "SAM2ActPlus":
-        if state["stage"] != "stage2":
-            raise InputError(f"{path} is a {state['stage']} checkpoint; SAM2ActPlus loads stage2 ones "
-                             "(SAM2ActPolicy does; checkpoint.load_policy loads either)")
-        plus = build_sam2act_plus(plus_config_from_dict(state["model_config"]))
-        plus.load_state_dict(state["model"])
-        return plus
-
 
 def build_sam2act_plus(cfg: SAM2ActPlusConfig) -> SAM2ActPlus:
     return SAM2ActPlus(build_policy(cfg), cfg.memory)

@@ -7,13 +7,14 @@ objects from primitives, ``_initialize_task`` places them for the episode (its r
 """
 from __future__ import annotations
 
-from typing import ClassVar, Sequence
+from typing import Any, Callable, ClassVar, Sequence
 
 import numpy as np
 import sapien
 import sapien.physx as physx
 import torch
 
+from mani_skill.utils.building import actors
 from mani_skill.utils.structs.actor import Actor
 from mani_skill.utils.structs.pose import Pose
 
@@ -57,6 +58,15 @@ class ColosseumEnv(TabletopTaskEnv):
         values = self._batched_episode_rng[env_idx].uniform(low, high)
         return torch.as_tensor(np.asarray(values, dtype=np.float32).reshape(len(env_idx)), device=self.device)
 
+    def uniform_position(self, env_idx: torch.Tensor, x_range: tuple[float, float], y_range: tuple[float, float],
+                         z: float = 0.0) -> torch.Tensor:
+        """(len(env_idx), 3) float32 positions at height ``z``: x drawn uniform in ``x_range``, then y in
+        ``y_range`` (see :meth:`uniform`)."""
+        xyz = torch.zeros(len(env_idx), 3, device=self.device)
+        xyz[:, 0], xyz[:, 1] = self.uniform(env_idx, *x_range), self.uniform(env_idx, *y_range)
+        xyz[:, 2] = z
+        return xyz
+
     def permutation(self, env_idx: torch.Tensor, n: int) -> torch.Tensor:
         """(len(env_idx), n) long: a random permutation of 0..n-1 per env, from its episode RNG."""
         rows = [rng.permutation(n) for rng in self._batched_episode_rng[env_idx]]
@@ -76,6 +86,30 @@ def named_target_success(env: ColosseumEnv, obj: Actor, obj_half_z: float, targe
     on = (d[:, :2].abs() <= half[:, None]).all(dim=1)
     resting = obj.pose.p[:, 2] < obj_half_z + 0.01
     return dict(success=on & resting, distance=torch.linalg.norm(d[:, :2], dim=1), variation=k.clone())
+
+
+def build_named_targets(env: ColosseumEnv, target_half: float, initial_xy: Sequence[Sequence[float]]) -> list[Actor]:
+    """The targets ``named_target_success`` reads: one flat kinematic square ``target_<k>`` (half side
+    ``target_half`` x its scale, no collision) per variation, in the variation's colour, at ``initial_xy[k]`` on
+    the table until the episode places it."""
+    targets = []
+    for k, name in enumerate(env.VARIATION_NAMES):
+        st = env.object_scale(f"target_{k}")
+        targets.append(actors.build_box(
+            env.scene, half_sizes=[target_half * st, target_half * st, 0.001], color=[*COLORS[name], 1.0],
+            name=f"target_{k}", body_type="kinematic", add_collision=False,
+            initial_pose=sapien.Pose([*initial_xy[k], 0.001])))
+    return targets
+
+
+def place_named_targets(env: ColosseumEnv, centre: torch.Tensor, offsets: torch.Tensor) -> None:
+    """Put target ``k`` of ``env.targets`` flat on the table at (B, 3) ``centre`` moved by (B, K, 2) ``offsets[:, k]``
+    in xy."""
+    for k, target in enumerate(env.targets):
+        xyz = centre.clone()
+        xyz[:, :2] += offsets[:, k]
+        xyz[:, 2] = 0.001
+        place(target, xyz)
 
 
 def named_target_center(env: ColosseumEnv) -> torch.Tensor:
@@ -176,6 +210,15 @@ def build_dynamic(scene, name: str, parts, initial_xyz: Sequence[float]) -> Acto
     return builder.build(name=name)
 
 
+def add_link(builder, name: str, parts: Callable[[Any], None], parent=None):
+    """A link ``name`` of an articulation builder, the child of link builder ``parent`` (None: the root link), with
+    the shapes ``parts(link)`` adds; its joint is still to be set."""
+    link = builder.create_link_builder(parent)
+    link.set_name(name)
+    parts(link)
+    return link
+
+
 def build_hinged(scene, name: str, body_parts, lid_parts, hinge: Sequence[float], open_limit: float,
                  scale: float = 1.0, damping: float = 0.3, friction: float = 0.02):
     """A fixed body and a lid on a revolute hinge along the body's y axis through ``hinge`` (body frame).
@@ -185,12 +228,8 @@ def build_hinged(scene, name: str, body_parts, lid_parts, hinge: Sequence[float]
     the lid lifts (limits [0, ``open_limit``] rad). Everything is scaled by ``scale`` about the body origin.
     """
     builder = scene.create_articulation_builder()
-    body = builder.create_link_builder()
-    body.set_name(f"{name}_body")
-    body_parts(body)
-    lid = builder.create_link_builder(body)
-    lid.set_name(f"{name}_lid")
-    lid_parts(lid)
+    body = add_link(builder, f"{name}_body", body_parts)
+    lid = add_link(builder, f"{name}_lid", lid_parts, parent=body)
     lid.set_joint_name(f"{name}_hinge")
     # A revolute joint turns about its frame's x axis: turn that axis to the body's +y, so that a positive
     # angle lifts a lid lying along -x.

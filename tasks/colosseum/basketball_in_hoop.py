@@ -55,13 +55,9 @@ class BasketballInHoopEnv(ColosseumEnv):
         self.ball = build_dynamic(self.scene, "ball", ball, (0.0, 0.15, r))
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
-        b = len(env_idx)
-        hoop = torch.zeros(b, 3, device=self.device)
-        hoop[:, 0], hoop[:, 1] = self.uniform(env_idx, *HOOP_X), self.uniform(env_idx, *HOOP_Y)
+        hoop = self.uniform_position(env_idx, HOOP_X, HOOP_Y)
         place(self.hoop, hoop)
-        ball = torch.zeros(b, 3, device=self.device)
-        ball[:, 0], ball[:, 1] = self.uniform(env_idx, *BALL_X), self.uniform(env_idx, *BALL_Y)
-        ball[:, 2] = BALL_RADIUS * self.object_scale("ball")
+        ball = self.uniform_position(env_idx, BALL_X, BALL_Y, BALL_RADIUS * self.object_scale("ball"))
         place(self.ball, ball)
 
     def ring_center(self) -> torch.Tensor:

@@ -50,8 +50,7 @@ class CloseBoxEnv(ColosseumEnv):
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
         b = len(env_idx)
-        xyz = torch.zeros(b, 3, device=self.device)
-        xyz[:, 0], xyz[:, 1] = self.uniform(env_idx, *self.X_RANGE), self.uniform(env_idx, *self.Y_RANGE)
+        xyz = self.uniform_position(env_idx, self.X_RANGE, self.Y_RANGE)
         place(self.hinged, xyz, yaw_quaternion(self.uniform(env_idx, *self.YAW_RANGE)))
         self.hinged.set_qpos(torch.full((b, 1), self.OPEN_ANGLE, device=self.device))
 

@@ -28,7 +28,8 @@ import torch
 from mani_skill.utils.registration import register_env
 
 from sam2act_ms.geometry.rotation import yaw_quaternion
-from tasks.colosseum.base import ColosseumEnv, add_box, add_cylinder, build_dynamic, in_box, material, place, rotate_z
+from tasks.colosseum.base import (ColosseumEnv, add_box, add_cylinder, add_link, build_dynamic, in_box, material, place,
+                                  rotate_z)
 
 # Dishwasher frame: origin on the table under the middle of the front face's bottom edge, +x out of the front
 # (towards the robot), z up. The body fills x in [-DEPTH, 0].
@@ -88,12 +89,8 @@ def build_dishwasher(scene, s: float):
     """The dishwasher articulation (scaled by ``s`` about its origin): joint 0 the door (0 shut, DOOR_OPEN lying
     open), joint 1 the rack (metres pulled out)."""
     builder = scene.create_articulation_builder()
-    body = builder.create_link_builder()
-    body.set_name("dishwasher_body")
-    _body(body, s)
-    door = builder.create_link_builder(body)
-    door.set_name("dishwasher_door")
-    _door(door, s)
+    body = add_link(builder, "dishwasher_body", lambda link: _body(link, s))
+    door = add_link(builder, "dishwasher_door", lambda link: _door(link, s), parent=body)
     for shape in door.collision_records:
         shape.density = DOOR_DENSITY
     door.set_joint_name("dishwasher_door_joint")
@@ -101,9 +98,7 @@ def build_dishwasher(scene, s: float):
     door.set_joint_properties(type="revolute", limits=[[0.0, DOOR_OPEN]],
                               pose_in_parent=sapien.Pose([0.0, 0.0, FLOOR_TOP * s], TO_Y.q), pose_in_child=TO_Y,
                               friction=0.0, damping=DOOR_DAMPING)
-    rack = builder.create_link_builder(body)
-    rack.set_name("dishwasher_rack")
-    _rack(rack, s)
+    rack = add_link(builder, "dishwasher_rack", lambda link: _rack(link, s), parent=body)
     rack.set_joint_name("dishwasher_rack_joint")
     frame = sapien.Pose([RACK_FRONT * s, 0.0, (FLOOR_TOP + RACK_LIFT) * s])
     rack.set_joint_properties(type="prismatic", limits=[[0.0, RACK_TRAVEL * s]], pose_in_parent=frame,
@@ -130,8 +125,7 @@ class EmptyDishwasherEnv(ColosseumEnv):
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
         b = len(env_idx)
-        xyz = torch.zeros(b, 3, device=self.device)
-        xyz[:, 0], xyz[:, 1] = self.uniform(env_idx, *FRONT_X), self.uniform(env_idx, *FRONT_Y)
+        xyz = self.uniform_position(env_idx, FRONT_X, FRONT_Y)
         yaw = FACING + self.uniform(env_idx, *YAW)
         place(self.dishwasher, xyz, yaw_quaternion(yaw))
         self.dishwasher.set_qpos(torch.zeros(b, 2, device=self.device))

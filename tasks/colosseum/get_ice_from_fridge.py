@@ -85,8 +85,7 @@ class GetIceFromFridgeEnv(ColosseumEnv):
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
         b = len(env_idx)
-        xyz = torch.zeros(b, 3, device=self.device)
-        xyz[:, 0], xyz[:, 1] = self.uniform(env_idx, *FRIDGE_X), self.uniform(env_idx, *FRIDGE_Y)
+        xyz = self.uniform_position(env_idx, FRIDGE_X, FRIDGE_Y)
         yaw = FACING + self.uniform(env_idx, *FRIDGE_YAW)
         place(self.fridge, xyz, yaw_quaternion(yaw))
         self.fridge.set_qpos(torch.zeros(b, 1, device=self.device))

@@ -55,14 +55,9 @@ class HockeyEnv(ColosseumEnv):
                                  (0.11, 0.0, 0.0))
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
-        b = len(env_idx)
-        stick = torch.zeros(b, 3, device=self.device)
-        stick[:, 0], stick[:, 1] = self.uniform(env_idx, *STICK_X), self.uniform(env_idx, *STICK_Y)
-        stick[:, 2] = STICK_HALF[2] * self.object_scale("stick")
+        stick = self.uniform_position(env_idx, STICK_X, STICK_Y, STICK_HALF[2] * self.object_scale("stick"))
         place(self.stick, stick)
-        ball = torch.zeros(b, 3, device=self.device)
-        ball[:, 0], ball[:, 1] = self.uniform(env_idx, *BALL_X), self.uniform(env_idx, *BALL_Y)
-        ball[:, 2] = BALL_RADIUS * self.object_scale("ball")
+        ball = self.uniform_position(env_idx, BALL_X, BALL_Y, BALL_RADIUS * self.object_scale("ball"))
         place(self.ball, ball)
         goal = ball.clone()
         goal[:, 0] += GOAL_AHEAD

@@ -59,9 +59,7 @@ class InsertOntoSquarePegEnv(ColosseumEnv):
         self.ring = build_dynamic(self.scene, "ring", lambda b: _ring_parts(b, r), (0.0, 0.16, RING_HALF_HEIGHT * r))
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
-        b = len(env_idx)
-        plate = torch.zeros(b, 3, device=self.device)
-        plate[:, 0], plate[:, 1] = self.uniform(env_idx, *PLATE_X), self.uniform(env_idx, *PLATE_Y)
+        plate = self.uniform_position(env_idx, PLATE_X, PLATE_Y)
         place(self.plate, plate)
         if not hasattr(self, "_slot"):
             self._slot = torch.zeros(self.num_envs, len(self.spokes), dtype=torch.long, device=self.device)
@@ -71,9 +69,7 @@ class InsertOntoSquarePegEnv(ColosseumEnv):
             xyz[:, 1] += (self._slot[env_idx, k] - 1).float() * SPOKE_GAP * self.object_scale("plate")
             xyz[:, 2] = 2 * PLATE_HALF[2] * self.object_scale("plate")
             place(spoke, xyz)
-        ring = torch.zeros(b, 3, device=self.device)
-        ring[:, 0], ring[:, 1] = self.uniform(env_idx, *RING_X), self.uniform(env_idx, *RING_Y)
-        ring[:, 2] = RING_HALF_HEIGHT * self.object_scale("ring")
+        ring = self.uniform_position(env_idx, RING_X, RING_Y, RING_HALF_HEIGHT * self.object_scale("ring"))
         place(self.ring, ring, yaw_quaternion(self.uniform(env_idx, *RING_YAW)))
 
     def spoke_top(self) -> torch.Tensor:

@@ -59,8 +59,7 @@ class MeatOnGrillEnv(ColosseumEnv):
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
         b = len(env_idx)
-        grill = torch.zeros(b, 3, device=self.device)
-        grill[:, 0], grill[:, 1] = self.uniform(env_idx, *GRILL_X), self.uniform(env_idx, *GRILL_Y)
+        grill = self.uniform_position(env_idx, GRILL_X, GRILL_Y)
         place(self.grill, grill, yaw_quaternion(self.uniform(env_idx, *GRILL_YAW)))
         # Two spots side by side in y, MEAT_GAP to MEAT_GAP + 4 cm apart, in either order.
         y0 = self.uniform(env_idx, MEAT_Y[0], MEAT_Y[1] - MEAT_GAP - 0.04)

@@ -88,9 +88,7 @@ class MoveHangerEnv(ColosseumEnv):
                                     (0.16 - HANG_DEPTH, POLE_GAP / 2, POLE_HEIGHT + POLE_RADIUS))
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
-        b = len(env_idx)
-        stand = torch.zeros(b, 3, device=self.device)
-        stand[:, 0], stand[:, 1] = self.uniform(env_idx, *STAND_X), self.uniform(env_idx, *STAND_Y)
+        stand = self.uniform_position(env_idx, STAND_X, STAND_Y)
         yaw = self.uniform(env_idx, *STAND_YAW)
         place(self.stand, stand, yaw_quaternion(yaw))
         if not hasattr(self, "_start_pole"):

@@ -63,13 +63,9 @@ class PlaceWineAtRackLocationEnv(ColosseumEnv):
                                  (0.07, -0.11, 0.0))
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
-        b = len(env_idx)
-        bottle = torch.zeros(b, 3, device=self.device)
-        bottle[:, 0], bottle[:, 1] = self.uniform(env_idx, *BOTTLE_X), self.uniform(env_idx, *BOTTLE_Y)
-        bottle[:, 2] = BODY_HALF * self.object_scale("bottle")
+        bottle = self.uniform_position(env_idx, BOTTLE_X, BOTTLE_Y, BODY_HALF * self.object_scale("bottle"))
         place(self.bottle, bottle)
-        rack = torch.zeros(b, 3, device=self.device)
-        rack[:, 0], rack[:, 1] = self.uniform(env_idx, *RACK_X), self.uniform(env_idx, *RACK_Y)
+        rack = self.uniform_position(env_idx, RACK_X, RACK_Y)
         place(self.rack, rack)
 
     def cell_center(self) -> torch.Tensor:

@@ -92,13 +92,9 @@ class PutMoneyInSafeEnv(ColosseumEnv):
         self.money = build_dynamic(self.scene, "money", lambda b: _money_parts(b, s), (-0.11, 0.13, MONEY_HALF[2] * s))
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
-        b = len(env_idx)
-        safe = torch.zeros(b, 3, device=self.device)
-        safe[:, 0], safe[:, 1] = self.uniform(env_idx, *SAFE_X), self.uniform(env_idx, *SAFE_Y)
+        safe = self.uniform_position(env_idx, SAFE_X, SAFE_Y)
         place(self.safe, safe, yaw_quaternion(self.uniform(env_idx, *SAFE_YAW)))
-        money = torch.zeros(b, 3, device=self.device)
-        money[:, 0], money[:, 1] = self.uniform(env_idx, *MONEY_X), self.uniform(env_idx, *MONEY_Y)
-        money[:, 2] = MONEY_HALF[2] * self.object_scale("money")
+        money = self.uniform_position(env_idx, MONEY_X, MONEY_Y, MONEY_HALF[2] * self.object_scale("money"))
         place(self.money, money, yaw_quaternion(self.uniform(env_idx, *MONEY_YAW)))
 
     def safe_yaw(self) -> torch.Tensor:

@@ -17,7 +17,8 @@ import torch
 from mani_skill.utils.building import actors
 from mani_skill.utils.registration import register_env
 
-from tasks.colosseum.base import COLORS, ColosseumEnv, named_target_center, named_target_success, place
+from tasks.colosseum.base import (ColosseumEnv, build_named_targets, named_target_center, named_target_success,
+                                  place, place_named_targets)
 
 STICK_HALF = (0.012, 0.13, 0.012)
 CUBE_HALF = 0.02
@@ -38,31 +39,17 @@ class ReachAndDragEnv(ColosseumEnv):
         c = self.object_scale("cube")
         self.cube = actors.build_cube(self.scene, half_size=CUBE_HALF * c, color=[0.9, 0.9, 0.9, 1.0], name="cube",
                                       initial_pose=sapien.Pose([0.1, 0.0, CUBE_HALF * c]))
-        self.targets = []
-        for k, name in enumerate(self.VARIATION_NAMES):
-            st = self.object_scale(f"target_{k}")
-            self.targets.append(actors.build_box(
-                self.scene, half_sizes=[TARGET_HALF * st, TARGET_HALF * st, 0.001], color=[*COLORS[name], 1.0],
-                name=f"target_{k}", body_type="kinematic", add_collision=False,
-                initial_pose=sapien.Pose([-0.07, (k - 1) * TARGET_GAP, 0.001])))
+        self.targets = build_named_targets(self, TARGET_HALF,
+                                           [(-0.07, (k - 1) * TARGET_GAP) for k in range(self.NUM_VARIATIONS)])
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
-        b = len(env_idx)
-        stick = torch.zeros(b, 3, device=self.device)
-        stick[:, 0], stick[:, 1] = self.uniform(env_idx, *STICK_X), self.uniform(env_idx, *STICK_Y)
-        stick[:, 2] = STICK_HALF[2] * self.object_scale("stick")
+        stick = self.uniform_position(env_idx, STICK_X, STICK_Y, STICK_HALF[2] * self.object_scale("stick"))
         place(self.stick, stick)
-        cube = torch.zeros(b, 3, device=self.device)
-        cube[:, 0], cube[:, 1] = self.uniform(env_idx, *CUBE_X), self.uniform(env_idx, *CUBE_Y)
-        cube[:, 2] = CUBE_HALF * self.object_scale("cube")
+        cube = self.uniform_position(env_idx, CUBE_X, CUBE_Y, CUBE_HALF * self.object_scale("cube"))
         place(self.cube, cube)
         slots = self.permutation(env_idx, len(self.targets))  # colour k lies in slot [k]
-        for k, target in enumerate(self.targets):
-            xyz = cube.clone()
-            xyz[:, 0] -= TARGET_BACK
-            xyz[:, 1] += (slots[:, k] - 1).float() * TARGET_GAP
-            xyz[:, 2] = 0.001
-            place(target, xyz)
+        sideways = (slots - 1).float() * TARGET_GAP
+        place_named_targets(self, cube, torch.stack([torch.full_like(sideways, -TARGET_BACK), sideways], dim=2))
 
     def target_center(self) -> torch.Tensor:
         """(num_envs, 3) world centre of the named target."""

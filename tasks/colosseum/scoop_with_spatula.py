@@ -86,9 +86,7 @@ class ScoopWithSpatulaEnv(ColosseumEnv):
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
         b = len(env_idx)
         s, c = self.object_scale("spatula"), self.object_scale("cube")
-        cube = torch.zeros(b, 3, device=self.device)
-        cube[:, 0], cube[:, 1] = self.uniform(env_idx, *CUBE_X), self.uniform(env_idx, *CUBE_Y)
-        cube[:, 2] = CUBE_HALF * c
+        cube = self.uniform_position(env_idx, CUBE_X, CUBE_Y, CUBE_HALF * c)
         place(self.cube, cube)
         yaw = self.uniform(env_idx, *SPATULA_YAW)
         # The spatula's origin: behind the cube along its axis, the blade's front GAP short of the cube's back face.

@@ -90,8 +90,7 @@ class SetupChessEnv(ColosseumEnv):
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
         b = len(env_idx)
-        centre = torch.zeros(b, 3, device=self.device)
-        centre[:, 0], centre[:, 1] = self.uniform(env_idx, *BOARD_X), self.uniform(env_idx, *BOARD_Y)
+        centre = self.uniform_position(env_idx, BOARD_X, BOARD_Y)
         yaw = self.uniform(env_idx, *BOARD_YAW)
         place(self.board, centre, yaw_quaternion(yaw))
         # Which pieces (the first 1..3 of a permutation), and to which files and free ranks.

@@ -17,7 +17,8 @@ import torch
 from mani_skill.utils.building import actors
 from mani_skill.utils.registration import register_env
 
-from tasks.colosseum.base import COLORS, ColosseumEnv, named_target_center, named_target_success, place
+from tasks.colosseum.base import (ColosseumEnv, build_named_targets, named_target_center, named_target_success,
+                                  place, place_named_targets)
 
 BLOCK_HALF = 0.025
 TARGET_HALF = 0.05
@@ -35,29 +36,17 @@ class SlideBlockToColorTargetEnv(ColosseumEnv):
         s = self.object_scale("block")
         self.block = actors.build_cube(self.scene, half_size=BLOCK_HALF * s, color=[0.1, 0.1, 0.1, 1.0], name="block",
                                        initial_pose=sapien.Pose([0.0, 0.0, BLOCK_HALF * s]))
-        self.targets = []
-        for k, name in enumerate(self.VARIATION_NAMES):
-            st = self.object_scale(f"target_{k}")
-            self.targets.append(actors.build_box(
-                self.scene, half_sizes=[TARGET_HALF * st, TARGET_HALF * st, 0.001], color=[*COLORS[name], 1.0],
-                name=f"target_{k}", body_type="kinematic", add_collision=False,
-                initial_pose=sapien.Pose([0.0, TARGET_OFFSET * (k + 1), 0.001])))
+        self.targets = build_named_targets(self, TARGET_HALF,
+                                           [(0.0, TARGET_OFFSET * (k + 1)) for k in range(self.NUM_VARIATIONS)])
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
-        b = len(env_idx)
-        centre = torch.zeros(b, 3, device=self.device)
-        centre[:, 0], centre[:, 1] = self.uniform(env_idx, *BLOCK_X), self.uniform(env_idx, *BLOCK_Y)
-        centre[:, 2] = BLOCK_HALF * self.object_scale("block")
+        centre = self.uniform_position(env_idx, BLOCK_X, BLOCK_Y, BLOCK_HALF * self.object_scale("block"))
         place(self.block, centre)
         if not hasattr(self, "_direction"):
             self._direction = torch.zeros(self.num_envs, len(DIRECTIONS), dtype=torch.long, device=self.device)
         self._direction[env_idx] = self.permutation(env_idx, len(DIRECTIONS))  # colour k lies in direction [k]
         directions = torch.tensor(DIRECTIONS, device=self.device)
-        for k, target in enumerate(self.targets):
-            xyz = centre.clone()
-            xyz[:, :2] += TARGET_OFFSET * directions[self._direction[env_idx, k]]
-            xyz[:, 2] = 0.001
-            place(target, xyz)
+        place_named_targets(self, centre, TARGET_OFFSET * directions[self._direction[env_idx]])
 
     def target_center(self) -> torch.Tensor:
         """(num_envs, 3) world centre of the named target."""

@@ -55,9 +55,7 @@ class StackCupsEnv(ColosseumEnv):
                                            (0.0, (k - 1) * SPACING, 0.0)))
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
-        b = len(env_idx)
-        row = torch.zeros(b, 3, device=self.device)
-        row[:, 0], row[:, 1] = self.uniform(env_idx, *ROW_X), self.uniform(env_idx, *ROW_Y)
+        row = self.uniform_position(env_idx, ROW_X, ROW_Y)
         slots = self.permutation(env_idx, len(self.cups))  # colour k stands in slot [k]
         for k, cup in enumerate(self.cups):
             xyz = row.clone()

@@ -94,8 +94,7 @@ class StraightenRopeEnv(ColosseumEnv):
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
         b = len(env_idx)
-        mid = torch.zeros(b, 3, device=self.device)
-        mid[:, 0], mid[:, 1] = self.uniform(env_idx, *MID_X), self.uniform(env_idx, *MID_Y)
+        mid = self.uniform_position(env_idx, MID_X, MID_Y)
         line = self.uniform(env_idx, *LINE_YAW) + np.pi / 2  # the head-to-tail direction (about +y)
         along = torch.stack([torch.cos(line), torch.sin(line)], dim=1)
         q = yaw_quaternion(line)

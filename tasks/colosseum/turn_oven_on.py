@@ -14,7 +14,7 @@ import torch
 
 from mani_skill.utils.registration import register_env
 
-from tasks.colosseum.base import ColosseumEnv, add_box, add_cylinder, material, place
+from tasks.colosseum.base import ColosseumEnv, add_box, add_cylinder, add_link, material, place
 
 BODY_HALF = (0.15, 0.18, 0.12)  # depth (x), width (y), height (z) halves; the front face is the body frame's x = 0
 KNOB_X, KNOB_Y = 0.05, -0.09  # the on knob's axis on the top panel (body frame)
@@ -43,12 +43,8 @@ def _knob(link, scale: float) -> None:
 
 def build_oven(scene, scale: float):
     builder = scene.create_articulation_builder()
-    body = builder.create_link_builder()
-    body.set_name("oven_body")
-    _body(body, scale)
-    knob = builder.create_link_builder(body)
-    knob.set_name("oven_knob")
-    _knob(knob, scale)
+    body = add_link(builder, "oven_body", lambda link: _body(link, scale))
+    knob = add_link(builder, "oven_knob", lambda link: _knob(link, scale), parent=body)
     knob.set_joint_name("knob_joint")
     # A revolute joint turns about its frame's x axis, here turned to the body's +z: a positive angle turns the
     # knob counter-clockwise seen from above.
@@ -71,8 +67,7 @@ class TurnOvenOnEnv(ColosseumEnv):
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
         b = len(env_idx)
-        xyz = torch.zeros(b, 3, device=self.device)
-        xyz[:, 0], xyz[:, 1] = self.uniform(env_idx, *FRONT_X), self.uniform(env_idx, *OVEN_Y)
+        xyz = self.uniform_position(env_idx, FRONT_X, OVEN_Y)
         place(self.oven, xyz)
         self.oven.set_qpos(torch.zeros(b, 1, device=self.device))
 

@@ -60,9 +60,7 @@ class WipeDeskEnv(ColosseumEnv):
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
         b = len(env_idx)
-        sponge = torch.zeros(b, 3, device=self.device)
-        sponge[:, 0], sponge[:, 1] = self.uniform(env_idx, *SPONGE_X), self.uniform(env_idx, *SPONGE_Y)
-        sponge[:, 2] = SPONGE_HALF[2] * self.object_scale("sponge")
+        sponge = self.uniform_position(env_idx, SPONGE_X, SPONGE_Y, SPONGE_HALF[2] * self.object_scale("sponge"))
         place(self.sponge, sponge, yaw_quaternion(self.uniform(env_idx, *SPONGE_YAW)))
         if not hasattr(self, "_dirt_xyz"):
             self._dirt_xyz = torch.zeros(self.num_envs, DIRT_POINTS, 3, device=self.device)

@@ -7,7 +7,7 @@ import numpy as np
 
 from tasks.planner import PlanningFailed, ScriptedArm, final_success, reset_for_demo
 from tasks.colosseum.move_hanger import EYE_IN_HALF, HANG_DEPTH, POLE_LENGTH, POLE_RADIUS
-from tasks.solvers.colosseum.common import HOVERS, first_feasible_chain, hold, np0, pick
+from tasks.solvers.colosseum.common import HOVERS, execute_first_feasible_chain, np0, pick, release_and_back_off
 
 OUT = 0.04  # the eye beyond the pole's free end while it is carried across
 LIFT = EYE_IN_HALF[1] - POLE_RADIUS  # centres the pole in the eye
@@ -33,12 +33,9 @@ def solve(env, seed: int, variation: int | None = None) -> bool:
     try:
         arm.move(arm.top_down_pose(grasp + CLEAR * outward + [0.0, 0.0, HOVERS[0]], closing))
         pick(arm, grasp, closing, lift=LIFT)
-        plans = first_feasible_chain(arm, [[arm.top_down_pose(p, closing) for p in (out, across, on, on - up)]])
-        for k, plan in enumerate(plans):
-            arm.execute(plan, ignore_collision=k == 3)
-        arm.open_gripper()
-        arm.move(arm.top_down_pose(on + [0.0, 0.0, 0.08], closing))
-        hold(arm, 10)
+        execute_first_feasible_chain(arm, [[arm.top_down_pose(p, closing) for p in (out, across, on, on - up)]],
+                                     ignore_collision=(False, False, False, True))
+        release_and_back_off(arm, on + [0.0, 0.0, 0.08], closing, settle_steps=10)
     except PlanningFailed as e:
         return arm.failed(e)
     return final_success(env)

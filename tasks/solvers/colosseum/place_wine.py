@@ -6,7 +6,7 @@ import numpy as np
 
 from tasks.planner import PlanningFailed, ScriptedArm, final_success, reset_for_demo
 from tasks.colosseum.place_wine_at_rack_location import BASE, BODY_HALF, NECK_HALF, WALL_HEIGHT
-from tasks.solvers.colosseum.common import first_feasible_chain, hold, np0, pick
+from tasks.solvers.colosseum.common import execute_first_feasible_chain, np0, pick, release_and_back_off
 
 CLOSING = np.array([1.0, 0.0, 0.0])  # the hand, wide along its closing axis, stays clear of the rack beside it
 GRASP_BELOW_TOP = 0.025  # TCP below the neck's top
@@ -29,12 +29,9 @@ def solve(env, seed: int, variation: int | None = None) -> bool:
         offset = np0(task.bottle.pose.p) - np0(task.agent.tcp.pose.p)  # bottle centre from the TCP
         above = np.r_[cell[:2] - offset[:2], walls_top + CLEAR + half - offset[2]]
         down = np.r_[above[:2], cell[2] + RELEASE_ABOVE + half - offset[2]]
-        carry, lower = first_feasible_chain(arm, [[arm.top_down_pose(above, CLOSING), arm.top_down_pose(down, CLOSING)]])
-        arm.execute(carry, ignore_collision=True)
-        arm.execute(lower, ignore_collision=True)
-        arm.open_gripper()
-        arm.move(arm.top_down_pose(down + [0.0, 0.0, 0.08], CLOSING))
-        hold(arm, 5)
+        execute_first_feasible_chain(arm, [[arm.top_down_pose(above, CLOSING), arm.top_down_pose(down, CLOSING)]],
+                                     ignore_collision=(True, True))
+        release_and_back_off(arm, down + [0.0, 0.0, 0.08], CLOSING, settle_steps=5)
     except PlanningFailed as e:
         return arm.failed(e)
     return final_success(env)

@@ -7,7 +7,7 @@ import numpy as np
 
 from tasks.planner import PlanningFailed, ScriptedArm, final_success, reset_for_demo
 from tasks.colosseum.put_money_in_safe import DEPTH, MONEY_HALF, shelf_floor
-from tasks.solvers.colosseum.common import first_feasible_chain, hold, np0, pick
+from tasks.solvers.colosseum.common import execute_first_feasible_chain, first_feasible_chain, hold, np0, pick
 
 GRASP_FROM_END = 0.015  # TCP from the stack's near end (the fingers are 2.2 cm wide along the stack)
 MIN_GRASP_HEIGHT = 0.011  # TCP above the table: the fingertips reach 9.5 mm below it
@@ -47,10 +47,8 @@ def solve(env, seed: int, variation: int | None = None) -> bool:
         sideways = closing * (offset @ closing)  # the stack's centre beside the TCP: keep it on the centre line
         before = np.r_[(front - axis * (half_length + 0.03) - offset)[:2], height]
         inside = np.r_[(front - axis * HAND_OUTSIDE - sideways)[:2], height]
-        carry, slide = first_feasible_chain(arm, [[arm.top_down_pose(before, closing),
-                                                   arm.top_down_pose(inside, closing)]])
-        arm.execute(carry)
-        arm.execute(slide, ignore_collision=True)
+        execute_first_feasible_chain(arm, [[arm.top_down_pose(before, closing), arm.top_down_pose(inside, closing)]],
+                                     ignore_collision=(False, True))  # carry, slide in
         arm.open_gripper()
         end = np0(task.money.pose.p) - axis * half_length  # the stack's near end, now resting on the floor
         push_z = floor + PUSH_HEIGHT

@@ -7,7 +7,7 @@ import numpy as np
 
 from tasks.planner import PlanningFailed, ScriptedArm, final_success, reset_for_demo
 from tasks.colosseum.scoop_with_spatula import HANDLE
-from tasks.solvers.colosseum.common import first_feasible_chain, hold, np0, pick
+from tasks.solvers.colosseum.common import execute_first_feasible_chain, hold, np0, pick
 
 TILT = np.deg2rad(10.0)
 RAISE = 0.002  # TCP above its grasp height while the tilted blade slides (the front foot clears the table)
@@ -30,10 +30,7 @@ def solve(env, seed: int, variation: int | None = None) -> bool:
         under = start + along * reach
         poses = [arm.grasp_pose(tilted, lateral, start), arm.grasp_pose(tilted, lateral, under),
                  arm.top_down_pose(under + [0.0, 0.0, LIFT], lateral)]
-        lower, slide, lift = first_feasible_chain(arm, [poses])
-        arm.execute(lower, ignore_collision=True)
-        arm.execute(slide, ignore_collision=True)
-        arm.execute(lift)
+        execute_first_feasible_chain(arm, [poses], ignore_collision=(True, True, False))  # lower, slide, lift
         hold(arm, 10)
     except PlanningFailed as e:
         return arm.failed(e)
