@@ -1,4 +1,7 @@
-"""Every test starts from the same global random state, so a tolerance that holds once holds in CI."""
+"""Every test starts from the same global random state, so a tolerance that holds once holds in CI, and sees an
+idle machine's load average, so that what the trainer says (``warn_if_cores_are_shared``) does not depend on what
+else runs on the cores."""
+import os
 import random
 
 import numpy as np
@@ -11,6 +14,11 @@ def _seed_global_rngs():
     random.seed(0)
     np.random.seed(0)
     torch.manual_seed(0)
+
+
+@pytest.fixture(autouse=True)
+def _idle_load_average(monkeypatch):
+    monkeypatch.setattr(os, "getloadavg", lambda: (0.0, 0.0, 0.0))
 
 
 @pytest.fixture(scope="session")

@@ -105,3 +105,22 @@ def test_a_config_extends_its_base_and_a_cycle_is_named(tmp_path):
     (tmp_path / "b.yaml").write_text("base: a.yaml\ny: 2\n")
     with pytest.raises(InputError, match="config base cycle"):
         load_yaml(tmp_path / "a.yaml")
+
+
+@pytest.mark.parametrize("threads, load, warned", [(2, 1.6, True), (2, 0.3, False), (1, 1.6, False)])
+def test_a_multithreaded_cpu_training_beside_another_job_is_warned_about(monkeypatch, caplog, threads, load, warned):
+    """OpenMP's spin-wait makes a 2-thread step ~4x slower beside a busy core (docs/training.md): rank 0 says so when
+    the load average shows another job as it starts."""
+    import logging
+
+    from trainer import distributed
+
+    monkeypatch.setattr(distributed.os, "getloadavg", lambda: (load, load, load))
+    monkeypatch.setattr(distributed.torch, "get_num_threads", lambda: threads)
+    with caplog.at_level(logging.WARNING, logger="trainer.distributed"):
+        ctx = distributed.init_distributed("cpu")
+    assert ctx.device.type == "cpu" and ctx.world_size == 1
+    said = [r.getMessage() for r in caplog.records if "OMP_NUM_THREADS=1" in r.getMessage()]
+    assert bool(said) == warned, said
+    if warned:
+        assert f"{threads} intra-op threads" in said[0] and f"load average is {load}" in said[0]

@@ -38,7 +38,8 @@ class Dist:
 
 
 def init_distributed(device: str) -> Dist:
-    """One process of a ``torchrun`` launch (``WORLD_SIZE`` > 1) or a single process: the rank and its device."""
+    """One process of a ``torchrun`` launch (``WORLD_SIZE`` > 1) or a single process: the rank and its device (rank 0
+    warns when its CPU threads start beside another job: ``warn_if_cores_are_shared``)."""
     world_size = int(os.environ.get("WORLD_SIZE", "1"))
     rank = int(os.environ.get("RANK", "0"))
     local_rank = int(os.environ.get("LOCAL_RANK", "0"))
@@ -48,7 +49,24 @@ def init_distributed(device: str) -> Dist:
         torch.cuda.set_device(torch_device)
     if world_size > 1 and not dist.is_initialized():
         dist.init_process_group("nccl" if use_cuda else "gloo")
-    return Dist(rank, world_size, torch_device)
+    ctx = Dist(rank, world_size, torch_device)
+    if ctx.is_main:
+        warn_if_cores_are_shared(ctx)
+    return ctx
+
+
+def warn_if_cores_are_shared(ctx: Dist) -> bool:
+    """Log a warning (-> True) when this process trains on the CPU with several intra-op threads while the 1-minute
+    load average says another job already keeps a core busy: OpenMP's spin-wait makes such a step several times
+    slower than one thread would be (docs/training.md, "Give a training the cores to itself")."""
+    threads, cores = torch.get_num_threads(), len(os.sched_getaffinity(0))
+    load = os.getloadavg()[0]
+    if ctx.device.type != "cpu" or threads < 2 or load < 1.0:
+        return False
+    log.warning("%d intra-op threads on %d cores while the load average is %.1f (another job is running): a step "
+                "then takes about 4x as long as alone; start each job with OMP_NUM_THREADS=1 to share the cores "
+                "(docs/training.md)", threads, cores, load)
+    return True
 
 
 def close_distributed() -> None:
