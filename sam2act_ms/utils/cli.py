@@ -19,7 +19,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import sys
-import types
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator, TypeVar
 
@@ -58,7 +57,7 @@ def parse_command(prog: str, doc: str | None, cls: type[T], argv: list[str] | No
     ``doc``. Only the standard library, YAML and OmegaConf are imported, so help and bad input answer before a
     command imports torch or ManiSkill. ``load(config_path, overrides)`` replaces the YAML-and-overrides step
     (the trainer's, whose YAML is required and whose checks read the demos)."""
-    from sam2act_ms.utils.config import apply_overrides, from_dict, keys_help, load_yaml
+    from sam2act_ms.utils.config import apply_overrides, from_dict, keys_help, load_yaml, string_lists
 
     argv = sys.argv[1:] if argv is None else list(argv)
     name = command_name(prog)
@@ -69,7 +68,7 @@ def parse_command(prog: str, doc: str | None, cls: type[T], argv: list[str] | No
         raise SystemExit(0)
     with input_errors(name):
         config_path, overrides = _split_argv(argv, cls)
-        overrides = _string_lists(cls, overrides)
+        overrides = string_lists(cls, overrides)
         if load is not None:
             config = load(config_path, overrides)
         else:
@@ -105,32 +104,6 @@ def _split_argv(argv: list[str], cls: type) -> tuple[str | None, list[str]]:
         else:
             overrides.append(token)
     return config_path, overrides
-
-
-def _string_lists(cls: type, overrides: list[str]) -> list[str]:
-    """``key=a,b`` as ``key=[a, b]`` where ``key`` (dotted through nested configs) is a list-of-strings field."""
-    import typing
-
-    def field_type(key: str) -> Any:
-        tp: Any = cls
-        for part in key.split("."):
-            if not dataclasses.is_dataclass(tp):
-                return None
-            tp = typing.get_type_hints(tp).get(part)
-            if typing.get_origin(tp) in (typing.Union, types.UnionType):  # Optional[...]
-                inner = [a for a in typing.get_args(tp) if a is not type(None)]
-                tp = inner[0] if len(inner) == 1 else None
-        return tp
-
-    out = []
-    for item in overrides:
-        key, eq, value = item.partition("=")
-        tp = field_type(key) if eq else None
-        listy = typing.get_origin(tp) in (list, tuple) and typing.get_args(tp)[:1] == (str,)
-        if listy and not value.lstrip().startswith("[") and value.strip() not in ("null", "~"):
-            item = f"{key}=[{', '.join(v.strip() for v in value.split(','))}]"
-        out.append(item)
-    return out
 
 
 @contextlib.contextmanager

@@ -241,6 +241,23 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any
     return OmegaConf.to_container(merged)
 
 
+def string_lists(cls: type, overrides: list[str]) -> list[str]:
+    """``overrides`` with each ``key=a,b`` written ``key=[a, b]`` where ``key`` (dotted through nested configs) is a
+    list-of-strings field of ``cls``, so a command line can name several tasks without brackets."""
+    out = []
+    for item in overrides:
+        key, eq, value = item.partition("=")
+        tp: Any = cls
+        for part in key.split(".") if eq else ():
+            tp = _field_type(tp, part)
+        tp = _strip_optional(tp)
+        listy = typing.get_origin(tp) in (list, tuple) and typing.get_args(tp)[:1] == (str,)
+        if eq and listy and not value.lstrip().startswith("[") and value.strip() not in ("null", "~"):
+            item = f"{key}=[{', '.join(v.strip() for v in value.split(','))}]"
+        out.append(item)
+    return out
+
+
 def load_config(cls: type[T], path: str | Path, overrides: list[str] | None = None) -> T:
     """Read YAML ``path``, apply ``overrides``, and build ``cls``."""
     data = apply_overrides(load_yaml(path), overrides or [])
