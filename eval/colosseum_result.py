@@ -33,9 +33,10 @@ from typing import Any, Mapping
 
 from eval import colosseum_paper as paper
 from eval.colosseum_table import (check_applicable, colosseum_table, markdown, overall_change_pct, read_eval_reports,
-                                  read_json, suite_order)
+                                  suite_order)
 from eval.records import require_results_version
 from sam2act_ms.utils.cli import InputError, MissingInputError
+from sam2act_ms.utils.io import read_json
 
 MINUTES_PHASES: tuple[str, ...] = ("demos", "train", "eval")
 """The phases whose minutes the result records (``minutes``)."""

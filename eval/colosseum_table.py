@@ -19,7 +19,6 @@ Tasks are listed in the suite's (the paper's table's) order.
 """
 from __future__ import annotations
 
-import json
 import math
 import numbers
 from dataclasses import dataclass
@@ -29,6 +28,7 @@ from typing import Any, Mapping
 from sam2act_ms.data.task_ids import COLOSSEUM_TASKS
 from eval.records import require_results_version
 from sam2act_ms.utils.cli import InputError, MissingInputError
+from sam2act_ms.utils.io import read_json
 
 
 @dataclass(frozen=True)
@@ -172,16 +172,6 @@ def collect_eval_results(root: str | Path) -> dict[str, dict[str, float]]:
         for task, summary in report["tasks"].items():
             results.setdefault(task, {})[setting] = summary["success_rate"]
     return results
-
-
-def read_json(path: Path) -> Any:
-    """The JSON value in ``path``; :class:`InputError` when it is not text or not valid JSON."""
-    try:
-        return json.loads(path.read_text())
-    except UnicodeDecodeError as e:
-        raise InputError(f"{path} is not a JSON file (not text: {e.reason})") from e
-    except json.JSONDecodeError as e:
-        raise InputError(f"{path} is not valid JSON ({e})") from e
 
 
 def read_results(path: str | Path) -> dict[str, dict[str, Any]]:

@@ -44,12 +44,9 @@ CODE_PARTS = {  # the code a row's numbers depend on besides its demonstrators (
 
 def read_json_file(path: Path) -> dict | None:
     """The JSON in ``path``, None when there is no such file; :class:`InputError` when it is not JSON."""
-    if not path.is_file():
-        return None
-    try:
-        return json.loads(path.read_text())
-    except ValueError as e:
-        raise InputError(f"{path} is not JSON ({e})") from e
+    from sam2act_ms.utils.io import read_json
+
+    return read_json(path) if path.is_file() else None
 
 
 TABLE_FORMAT_VERSION = 1

@@ -14,7 +14,6 @@ takes either file.
 from __future__ import annotations
 
 import hashlib
-import json
 import struct
 from pathlib import Path
 
@@ -23,7 +22,7 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, save
 
 from sam2act_ms.utils.cli import InputError, MissingInputError
-from sam2act_ms.utils.io import require_format_version, sha256_file, write_bytes_atomic, write_json_atomic
+from sam2act_ms.utils.io import read_json, require_format_version, sha256_file, write_bytes_atomic, write_json_atomic
 
 FORMAT = "sam2act-ms published weights"
 FORMAT_VERSION = 1
@@ -75,10 +74,7 @@ def check_published(path: str | Path) -> dict:
     if not json_path.is_file():
         raise MissingInputError(f"{path}: its record {json_path.name} is missing; published weights are read with "
                                 "the JSON that python -m eval.publish writes beside them")
-    try:
-        record = json.loads(json_path.read_text())
-    except ValueError as e:
-        raise InputError(f"{json_path} is not JSON ({e})") from e
+    record = read_json(json_path)
     if not isinstance(record, dict) or record.get("format") != FORMAT:
         raise InputError(f"{json_path} is not the record of sam2act-ms published weights (format != {FORMAT!r})")
     require_format_version(record, FORMAT_VERSION, json_path,

@@ -54,6 +54,17 @@ def sha256_file(path: str | Path) -> str:
     return digest.hexdigest()
 
 
+def read_json(path: str | Path) -> Any:
+    """The JSON value in file ``path``; :class:`InputError` when it is not text or not valid JSON."""
+    path = Path(path)
+    try:
+        return json.loads(path.read_text())
+    except UnicodeDecodeError as e:
+        raise InputError(f"{path} is not a JSON file (not text: {e.reason})") from e
+    except json.JSONDecodeError as e:
+        raise InputError(f"{path} is not valid JSON ({e})") from e
+
+
 def require_format_version(record: Any, expected: int, where: str | Path, remake: str) -> None:
     """Raise :class:`InputError` unless ``record`` (a dict read back from ``where``) has ``format_version``
     ``expected``: a reader never guesses at another version; ``remake`` says how to make the file anew."""
