@@ -7,7 +7,7 @@ import logging
 import os
 from typing import Any
 
-from sam2act_ms.utils.cli import InputError, input_errors, parse_command
+from sam2act_ms.utils.cli import InputError, command_name, input_errors, parse_command
 from trainer.config import check_train_config, load_train_config
 
 
@@ -23,7 +23,7 @@ def cli(prog: str, doc: str, config_cls: type, loop_module: str, argv: list[str]
     config = parse_command(prog, doc, config_cls, argv, load=load)
     from sam2act_ms.data.episode_file import CorruptEpisodeError  # h5py: after the command line is parsed
 
-    with input_errors(f"python -m {prog}", CorruptEpisodeError):
+    with input_errors(command_name(prog), CorruptEpisodeError):
         check_train_config(config)
         logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
         summary = importlib.import_module(loop_module).train(config)
