@@ -107,6 +107,28 @@ def test_window_gradients_flow_through_the_memories():
     assert grad is not None and grad.abs().sum() > 0
 
 
+def test_a_window_from_precomputed_features_equals_the_full_window():
+    """Stage 2 may compute the frozen memoryless features beforehand: loss and gradients stay the same."""
+    plus = build().train()
+    plus.freeze_for_stage2()
+    window = random_batch(window=3)
+    torch.manual_seed(1)  # the memory attention's dropout draws; the frozen features must draw nothing
+    loss, _ = plus.forward_window(window)
+    loss.backward()
+    grads = {n: p.grad.clone() for n, p in plus.named_parameters() if p.grad is not None}
+    plus.zero_grad(set_to_none=True)
+    torch.manual_seed(1)
+    with torch.no_grad():
+        features = [plus.policy.coarse_features(window[:, t])[0] for t in range(3)]
+    targets = window.select("target_pos")
+    again, _ = plus.forward_window(targets, features)
+    again.backward()
+    assert torch.equal(again, loss)
+    assert grads and all(torch.equal(p.grad, grads[n]) for n, p in plus.named_parameters() if p.grad is not None)
+    with pytest.raises(ValueError, match="features has 2 steps, the window 3"):
+        plus.forward_window(targets, features[:2])
+
+
 def test_window_batch_must_be_a_b_by_t_tensordict(plus):
     with pytest.raises(ValueError, match=r"TensorDict of batch size \(B, T\), got dict"):
         plus.forward_window(random_batch(window=3).to_dict())

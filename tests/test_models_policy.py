@@ -74,23 +74,6 @@ def test_paper_config_forward_batch_one():
     _check_outputs(out, cfg, 1, with_action=True)
 
 
-def test_token_transform_hook_sits_between_encode_and_decode():
-    torch.manual_seed(0)
-    cfg = cpu_config()
-    policy = build_policy(cfg).eval()
-    batch = synthetic_batch(cfg, 2)
-    with torch.no_grad():
-        plain = policy.forward_coarse(batch)
-        same = policy.forward_coarse(batch, token_transform=lambda t: t.clone())
-        seen = []
-        zeroed = policy.forward_coarse(batch, token_transform=lambda t: seen.append(t.shape) or torch.zeros_like(t))
-    assert seen == [(2, 3, cfg.mvt.token_dim, cfg.token_grid, cfg.token_grid)]
-    assert torch.equal(plain.heatmap_logits, same.heatmap_logits)
-    assert not torch.allclose(plain.heatmap_logits, zeroed.heatmap_logits)
-    assert torch.equal(plain.feats.tokens, zeroed.feats.tokens)  # feats stay memoryless
-    assert torch.equal(policy.coarse.decode(zeroed.feats), plain.heatmap_logits)
-
-
 @pytest.mark.parametrize("overrides,upsampler_type,has_encoder,uses_levels", [
     ((), MultiResUpsampler, True, True),
     (("upsampler.mode=single",), SingleConvexUpsampler, True, False),  # original RVT-2 convex upsampling

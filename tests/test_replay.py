@@ -200,3 +200,13 @@ def test_the_bench_profiles_whole_training_steps_by_operator(replay):
     assert any(name.endswith("convolution_backward") for name in names), names[:20]
     assert any(name.startswith("Optimizer.step") for name in names), names[:20]
     assert top_operators(replay, config, batch_size=2, steps=1, top=3)[0][0] in names[:3]
+
+
+def test_the_bench_times_stage2_windows_with_features_computed_and_kept(replay):
+    from pathlib import Path
+
+    from trainer.bench import stage2_windows
+
+    seconds = stage2_windows(replay, str(Path(__file__).resolve().parents[1] / "configs/model/sam2act_plus_cpu.yaml"),
+                             window=2, repeats=1)
+    assert set(seconds) == {"computed", "kept"} and min(seconds.values()) > 0

@@ -21,6 +21,7 @@ import trainer.batch
 from sam2act_ms.data.replay_buffers import KeyframeReplay
 import trainer.stage1_loop as stage1
 import trainer.stage2_loop as stage2
+from trainer.stage2_features import FrozenCoarseFeatures
 from trainer.stage1 import main as stage1_command
 from sam2act_ms.models.checkpoint import load_checkpoint
 from sam2act_ms.utils.cli import InputError
@@ -270,6 +271,28 @@ def test_stage2_trains_only_the_memory_and_coarse_upsampler_and_resumes(straight
     stage2.train(stage2_config(memorybench_demos, init, tmp_path / "s2_resumed", 3))
     assert_same_weights(weights(tmp_path / "s2_resumed"), after)
     assert metrics(tmp_path / "s2_resumed") == metrics(tmp_path / "s2")
+
+
+def test_stage2_without_augmentation_reuses_each_transitions_frozen_features_and_trains_the_same(
+        straight_run, memorybench_demos, tmp_path, monkeypatch):
+    init = straight_run[0] / "checkpoints/last.pt"
+    kept_cfg, full_cfg = (stage2_config(memorybench_demos, init, tmp_path / name, 6) for name in ("kept", "full"))
+    for cfg in (kept_cfg, full_cfg):
+        cfg.augment.enabled = False
+    reused = []
+    real_window = FrozenCoarseFeatures.window
+
+    def counting_window(self, sample, num_windows):
+        reused.append(sum(i in self._store for i in sample["index"].reshape(len(sample), -1)[:, 0].tolist()))
+        return real_window(self, sample, num_windows)
+
+    monkeypatch.setattr(FrozenCoarseFeatures, "window", counting_window)
+    stage2.train(kept_cfg)
+    assert len(reused) == 6 and reused[0] == 0 and sum(reused) > 0  # later windows drew transitions seen before
+    monkeypatch.setattr(stage2, "FrozenCoarseFeatures", lambda *args, **kwargs: None)  # every step renders again
+    stage2.train(full_cfg)
+    assert_same_weights(weights(tmp_path / "kept"), weights(tmp_path / "full"))
+    assert metrics(tmp_path / "kept") == metrics(tmp_path / "full")
 
 
 def test_bad_settings_raise_clear_errors(straight_run, memorybench_demos, tmp_path):

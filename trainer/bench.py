@@ -1,4 +1,5 @@
-"""Profile one stage-1 training step on real replay samples: where the CPU time of a step goes, and samples/s.
+"""Profile one stage-1 training step on real replay samples: where the CPU time of a step goes, and samples/s;
+then stage 2's windows per CPU-second.
 
     python -m trainer.bench [replay=data/memorybench/replay/ReopenDrawer-v1] [batch_size=8] [threads=[1,2]]
                             [repeats=5] [model=configs/model/sam2act_cpu.yaml]
@@ -11,7 +12,9 @@ time (summed over threads: stable on a shared machine) and wall time; medians ov
 warm-up. The forward parts are timed in a separate no-grad pass of the same batch, so backward is the full step
 minus that forward. Prints a Markdown table per thread count, then (``operators=N``) the N operators with the most
 self CPU time in ``repeats`` whole training steps under ``torch.profiler`` (forward ops by their aten name,
-backward ones by their autograd node), per step.
+backward ones by their autograd node), per step. Stage 2 (``window``, 0: skip): one window per step of a fresh
+SAM2Act+ frozen for stage 2, with every step's coarse features computed (as with augmentation) and with them kept
+(``trainer.stage2_features``, as without: measured once every drawn transition is kept), at each thread count.
 """
 from __future__ import annotations
 
@@ -39,6 +42,8 @@ class BenchConfig:
     batch_size: int = setting(8, help="transitions per step")
     threads: list[int] = setting(factory=lambda: [1, 2], help="torch CPU thread counts, one table each")
     repeats: int = setting(5, help="timed steps (median), after one warm-up")
+    plus_model: str = setting("configs/model/sam2act_plus_cpu.yaml", help="stage-2 model config YAML")
+    window: int = setting(14, help="stage-2 window length (keyframes per window; 0: no stage-2 table)")
     operators: int = setting(15, help="the top N operators by self CPU time of a training step, from torch.profiler "
                                       "at the first thread count (0: no operator table)")
 
@@ -52,6 +57,9 @@ class BenchConfig:
         for threads in self.threads:
             at_least("threads", threads, 1)
         at_least("repeats", self.repeats, 1)
+        at_least("window", self.window, 0)
+        if self.window:
+            check_input_file(self.plus_model, "plus_model")
         at_least("operators", self.operators, 0)
 
 
@@ -153,6 +161,41 @@ def profile(replay: KeyframeReplay, cfg: SAM2ActConfig, batch_size: int,
     return {name: (statistics.median(w for w, _ in v), statistics.median(c for _, c in v)) for name, v in parts.items()}
 
 
+def stage2_windows(replay: KeyframeReplay, plus_model: str, window: int, repeats: int) -> dict[str, float]:
+    """-> {"computed": median CPU s, "kept": median CPU s} of one stage-2 step (one window: forward, backward,
+    optimizer) of a fresh SAM2Act+ frozen for stage 2, with the window's coarse features computed in the step and
+    with them kept (``FrozenCoarseFeatures``, every transition of the drawn windows kept beforehand)."""
+    import torch
+
+    from sam2act_ms.models.sam2act_plus import build_sam2act_plus, load_plus_config
+    from trainer.batch import window_batch
+    from trainer.config import AugmentConfig
+    from trainer.stage2_features import FrozenCoarseFeatures
+
+    torch.manual_seed(0)
+    plus = build_sam2act_plus(load_plus_config(plus_model)).train()
+    plus.freeze_for_stage2()
+    optimizer = torch.optim.AdamW(list(plus.stage2_parameters()), lr=1e-4)
+    samples = [replay.window_buffer(window, 1, torch.Generator().manual_seed(0)).sample() for _ in range(repeats + 1)]
+    augment, cpu = AugmentConfig(enabled=False), torch.device("cpu")
+    kept = FrozenCoarseFeatures(plus, replay.instructions, augment, cpu)
+    for sample in samples:
+        kept.window(sample, 1)
+
+    def step(inputs: tuple) -> None:
+        optimizer.zero_grad(set_to_none=True)
+        plus.forward_window(*inputs)[0].backward()
+        optimizer.step()
+
+    times: dict[str, list[float]] = {"computed": [], "kept": []}
+    for sample in samples:
+        batch = lambda: (window_batch(sample, 1, replay.instructions, plus.policy.instructions,  # noqa: E731
+                                      plus.policy.cfg, augment, None, cpu),)
+        times["computed"].append(_timed(lambda: step(batch()))[2])
+        times["kept"].append(_timed(lambda: step(kept.window(sample, 1)))[2])
+    return {name: statistics.median(v[1:]) for name, v in times.items()}
+
+
 def main(argv: list[str] | None = None) -> int:
     config = parse_command(PROG, __doc__, BenchConfig, argv)
     import torch
@@ -176,6 +219,14 @@ def main(argv: list[str] | None = None) -> int:
         print("| part | wall ms | CPU ms | share of the step's CPU time |\n|---|---|---|---|")
         for name, (wall, cpu) in result.items():
             print(f"| {name} | {1e3 * wall:.0f} | {1e3 * cpu:.0f} | {100 * cpu / step_cpu:.0f}% |")
+    if config.window:
+        print(f"\nstage 2, one window of {config.window} per step: windows per CPU-second\n")
+        print("| threads | coarse features computed every step (augmentation on) | kept (augmentation off) |\n"
+              "|---|---|---|")
+        for threads in config.threads:
+            torch.set_num_threads(threads)
+            t = stage2_windows(replay, config.plus_model, config.window, config.repeats)
+            print(f"| {threads} | {1 / t['computed']:.2f} | {1 / t['kept']:.2f} |")
     if config.operators:
         torch.set_num_threads(config.threads[0])
         rows = top_operators(replay, cfg, config.batch_size, config.repeats, config.operators)

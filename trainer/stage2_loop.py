@@ -21,6 +21,7 @@ from trainer.distributed import (GracefulStop, close_distributed, init_distribut
 from trainer.evaluation import due, offline_evaluator
 from trainer.optim import build_optimizer, clip_and_step
 from trainer.run_log import RunLog, completed_summary, heatmap_picture
+from trainer.stage2_features import FrozenCoarseFeatures
 
 log = logging.getLogger("trainer.stage2")
 
@@ -90,18 +91,28 @@ def train(cfg: Stage2Config) -> dict:
             return done
         evaluate = offline_evaluator(plus, cameras, cfg, ctx)
         buffer = replay.window_buffer(window, local_windows, generators["sampler"])
+        # Without augmentation a transition's coarse features never change: compute each once (stage2_features).
+        kept = None if cfg.augment.enabled else FrozenCoarseFeatures(plus, replay.instructions, cfg.augment,
+                                                                      ctx.device)
         model = wrap_ddp(plus, ctx)  # SAM2ActPlus.forward is forward_window
         record = RunLog("stage2", cfg, start, seconds_before, ctx)
         step, stopped = start, False
         with GracefulStop() as stop:
             for step in range(start + 1, run.steps + 1):  # step: the number of optimizer steps done after it
-                batch = window_batch(buffer.sample(), local_windows, replay.instructions, plus.policy.instructions,
-                                     plus_cfg, cfg.augment, generators["augment"], ctx.device)
-                loss, metrics = model(batch)
+                sample = buffer.sample()
+                if kept is None:
+                    batch = window_batch(sample, local_windows, replay.instructions, plus.policy.instructions,
+                                         plus_cfg, cfg.augment, generators["augment"], ctx.device)
+                    loss, metrics = model(batch)
+                else:
+                    loss, metrics = model(*kept.window(sample, local_windows))
                 metrics["grad_norm"] = clip_and_step(loss, optimizer, scheduler, params, cfg.optim.grad_clip)
                 metrics["lr"] = scheduler.get_last_lr()[0]
                 record.train_step(step, metrics)
                 if ctx.is_main and due(step, run.image_every, -1):
+                    if kept is not None:  # the picture renders the views: it needs the whole batch
+                        batch = window_batch(sample, local_windows, replay.instructions, plus.policy.instructions,
+                                             plus_cfg, cfg.augment, generators["augment"], ctx.device)
                     record.image(step, "train/memory_heatmap", memory_heatmap_image(plus, batch))
                 if evaluate is not None and due(step, run.eval_every, run.steps):
                     record.scalars(step, evaluate(step), "eval")  # before the checkpoint: a resume never skips one

@@ -61,7 +61,7 @@ class Scene:
 
 @dataclass
 class CoarseOutput:
-    feats: BranchFeatures  # memoryless coarse features (tokens before any token_transform)
+    feats: BranchFeatures  # memoryless coarse features (SAM2Act+ decodes memory-conditioned tokens)
     heatmap_logits: Tensor  # (B, V, S, S)
     scene: Scene
     locator: Callable[[Tensor], Tensor] = dataclasses.field(repr=False)  # heatmap logits -> (B, 3) cube point
@@ -140,17 +140,18 @@ class SAM2ActPolicy(nn.Module):
         scene = self.prepare_scene(batch)
         return self.render(scene.points, scene.rgb, scene.valid), scene
 
-    def forward_coarse(self, batch: Mapping[str, Tensor],
-                       token_transform: Callable[[Tensor], Tensor] | None = None) -> CoarseOutput:
-        """Coarse branch. ``token_transform(tokens (B, V, C, h, h)) -> tokens`` runs between encode and decode
-        (the SAM2Act+ memory hook); ``CoarseOutput.feats`` keeps the memoryless tokens."""
+    def coarse_features(self, batch: Mapping[str, Tensor]) -> tuple[BranchFeatures, Scene]:
+        """The coarse branch up to its decoder: memoryless features (tokens (B, V, C, h, h) and SAM2 skips) and
+        the cube-frame scene. SAM2Act+ conditions the tokens on its memory before decoding them."""
         images, scene = self.render_coarse(batch)
         feats = self.coarse.encode(images, self.encode_images(images), batch["proprio"].float(),
                                    batch["lang_tokens"].float(), batch["lang_mask"])
-        decode_feats = feats if token_transform is None else dataclasses.replace(
-            feats, tokens=token_transform(feats.tokens))
-        logits = self.coarse.decode(decode_feats)
-        return CoarseOutput(feats=feats, heatmap_logits=logits, scene=scene, locator=self.locate)
+        return feats, scene
+
+    def forward_coarse(self, batch: Mapping[str, Tensor]) -> CoarseOutput:
+        """Coarse branch: ``coarse_features``, then the decoder."""
+        feats, scene = self.coarse_features(batch)
+        return CoarseOutput(feats=feats, heatmap_logits=self.coarse.decode(feats), scene=scene, locator=self.locate)
 
     def forward(self, batch: Mapping[str, Tensor], use_targets: bool | None = None,
                 coarse: CoarseOutput | None = None) -> dict[str, Tensor]:

@@ -18,10 +18,10 @@ axis, e.g. ``points (B, T, N, 3)``, ``proprio (B, T, 4)``, ``lang_tokens (B, T, 
 """
 from __future__ import annotations
 
-import functools
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterator, Mapping
+from typing import Any, Iterator, Mapping, Sequence
 
 import torch
 from tensordict import TensorDictBase
@@ -32,7 +32,7 @@ from sam2act_ms.utils.config import apply_overrides, from_dict, load_yaml
 
 from .config import SAM2ActConfig
 from .memory import CoarseMemory, MemoryConfig
-from .mvt import NUM_VIEWS
+from .mvt import NUM_VIEWS, BranchFeatures
 from .policy import CoarseOutput, SAM2ActPolicy, build_policy, eval_mode
 from .protocol import KeyframePrediction
 
@@ -79,15 +79,21 @@ class SAM2ActPlus(nn.Module):
 
     # ----------------------------------------------------------------------------------------------- coarse step
     def forward_coarse(self, batch: Mapping[str, Tensor]) -> CoarseOutput:
-        """One keyframe step of the coarse branch with the memory: reads the bank, then writes this step's memory.
-
+        """One keyframe step of the coarse branch with the memory (``memory_step`` on the memoryless features).
         ``CoarseOutput.feats`` are the memoryless features, ``heatmap_logits`` (B, V, S, S) the memory-conditioned
-        prediction. The stored memory keeps its graph, so a loss on later steps back-propagates into this one.
-        """
-        out = self.policy.forward_coarse(batch, token_transform=functools.partial(self.memory.condition,
-                                                                                  bank=self.bank))
-        self.bank.push(self.memory.encode(out.feats.tokens, out.heatmap_logits))
-        return out
+        prediction."""
+        feats, scene = self.policy.coarse_features(batch)
+        return CoarseOutput(feats=feats, heatmap_logits=self.memory_step(feats), scene=scene,
+                            locator=self.policy.locate)
+
+    def memory_step(self, feats: BranchFeatures) -> Tensor:
+        """Memoryless coarse features of one step -> memory-conditioned heatmap logits (B, V, S, S): reads the
+        bank, decodes, then writes this step's memory. The stored memory keeps its graph, so a loss on later steps
+        back-propagates into this one."""
+        tokens = self.memory.condition(feats.tokens, self.bank)
+        logits = self.policy.coarse.decode(dataclasses.replace(feats, tokens=tokens))
+        self.bank.push(self.memory.encode(feats.tokens, logits))
+        return logits
 
     @property
     def cfg(self) -> SAM2ActConfig:
@@ -114,9 +120,12 @@ class SAM2ActPlus(nn.Module):
         """The parameters ``freeze_for_stage2`` leaves trainable (what the stage-2 optimizer gets)."""
         return (p for p in self.parameters() if p.requires_grad)
 
-    def forward_window(self, window_batch: TensorDictBase) -> tuple[Tensor, dict[str, float]]:
+    def forward_window(self, window_batch: TensorDictBase, features: Sequence[BranchFeatures] | None = None
+                       ) -> tuple[Tensor, dict[str, float]]:
         """Unroll a window of T consecutive keyframes (a TensorDict of batch size (B, T)) in order from an empty bank.
-
+        ``features``: the T steps' memoryless coarse features (``SAM2ActPolicy.coarse_features``, each batched over
+        B), when computed beforehand (stage 2 freezes what makes them); ``window_batch`` then needs only
+        ``target_pos``.
         -> loss (the coarse-heatmap CE averaged over the T steps), metrics (floats: ``loss``,
         ``coarse_heatmap_first`` / ``coarse_heatmap_last`` of the first and last step).
         """
@@ -125,13 +134,15 @@ class SAM2ActPlus(nn.Module):
             raise ValueError(f"the window batch must be a TensorDict of batch size (B, T), got "
                              f"{type(window_batch).__name__} of batch size {size}")
         steps = window_batch.batch_size[1]
+        if features is not None and len(features) != steps:
+            raise ValueError(f"features has {len(features)} steps, the window {steps}")
         self.bank.clear()
         try:
             losses = []
             for t in range(steps):
                 step = window_batch[:, t]
-                out = self.forward_coarse(step)
-                losses.append(self.policy.coarse_heatmap_loss(out.heatmap_logits, step))
+                feats = self.policy.coarse_features(step)[0] if features is None else features[t]
+                losses.append(self.policy.coarse_heatmap_loss(self.memory_step(feats), step))
         finally:
             self.bank.clear()  # the stored memories hold the window's graph
         loss = torch.stack(losses).mean()
