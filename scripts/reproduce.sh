@@ -13,8 +13,8 @@ TASKS=(ReopenDrawer-v1 PutBlockBack-v1 RearrangeBlock-v1)
 run_task() {
     case $1 in
         ReopenDrawer-v1) REPRO_STAGE1_STEPS=3000 REPRO_STAGE2_STEPS=1000 bash scripts/reproduce_task.sh "$1" ;;
-        PutBlockBack-v1) REPRO_TRAIN_EPISODES=100 REPRO_STAGE1_EPISODES=20 REPRO_STAGE1_STEPS=2000 \
-            REPRO_STAGE2_STEPS=1500 REPRO_STAGE2_AUGMENT=true bash scripts/reproduce_task.sh "$1" ;;
+        PutBlockBack-v1) REPRO_TRAIN_EPISODES=100 REPRO_STAGE1_EPISODES=20 REPRO_STAGE1_STEPS=4000 \
+            REPRO_AUGMENT_YAW_DEG=0 REPRO_STAGE2_STEPS=2000 REPRO_STAGE2_PROCS=2 bash scripts/reproduce_task.sh "$1" ;;
         RearrangeBlock-v1) REPRO_STAGE1_STEPS=4000 REPRO_STAGE2_STEPS=700 REPRO_STAGE2_PROCS=2 \
             REPRO_AUGMENT_YAW_DEG=0 bash scripts/reproduce_task.sh "$1" ;;
         random) $PY -m eval checkpoint=random tasks="$(IFS=,; echo "${TASKS[*]}")" episodes=30 out="$RUNS/random" ;;
