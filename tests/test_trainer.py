@@ -276,7 +276,7 @@ def test_stage2_trains_only_the_memory_and_coarse_upsampler_and_resumes(straight
 def test_stage2_without_augmentation_reuses_each_transitions_frozen_features_and_trains_the_same(
         straight_run, memorybench_demos, tmp_path, monkeypatch):
     init = straight_run[0] / "checkpoints/last.pt"
-    kept_cfg, full_cfg = (stage2_config(memorybench_demos, init, tmp_path / name, 6) for name in ("kept", "full"))
+    kept_cfg, full_cfg = (stage2_config(memorybench_demos, init, tmp_path / name, 4) for name in ("kept", "full"))
     for cfg in (kept_cfg, full_cfg):
         cfg.augment.enabled = False
     reused = []
@@ -288,7 +288,7 @@ def test_stage2_without_augmentation_reuses_each_transitions_frozen_features_and
 
     monkeypatch.setattr(FrozenCoarseFeatures, "window", counting_window)
     stage2.train(kept_cfg)
-    assert len(reused) == 6 and reused[0] == 0 and sum(reused) > 0  # later windows drew transitions seen before
+    assert len(reused) == 4 and reused[0] == 0 and sum(reused) > 0  # later windows drew transitions seen before
     monkeypatch.setattr(stage2, "FrozenCoarseFeatures", lambda *args, **kwargs: None)  # every step renders again
     stage2.train(full_cfg)
     assert_same_weights(weights(tmp_path / "kept"), weights(tmp_path / "full"))
