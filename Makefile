@@ -9,7 +9,7 @@ DEMO_STAGE2_STEPS ?= 500
 DEMO_WORKERS ?= 2
 EVAL_EPISODES ?= 6
 
-.PHONY: setup test test-slow demo reproduce colosseum gallery bench clean
+.PHONY: setup test test-slow demo reproduce memorybench-factors colosseum gallery bench clean
 
 setup:
 	@bash scripts/setup.sh
@@ -41,6 +41,12 @@ demo: setup
 # baseline; fresh rows are carried over. Resumable: each step skips what is done.
 reproduce: setup
 	bash scripts/reproduce.sh
+
+# The MemoryBench tasks under every Colosseum factor: the published SAM2Act+ and SAM2Act of each task (results/weights)
+# on 8 test episodes per factor, into the "factors" block of results/memorybench_cpu.json and its table in the .md.
+# No training. Sizes: the FACTORS_* variables of scripts/memorybench_factors.sh. Resumable: each episode is kept.
+memorybench-factors: setup
+	bash scripts/memorybench_factors.sh
 
 # The Colosseum result (results/colosseum_cpu.{json,md,png}, docs/evaluation.md): one multi-task stage-1 SAM2Act on
 # the unperturbed demos of 8 suite tasks, evaluated under none, each factor that applies and all, and the random-pose
