@@ -2,6 +2,7 @@
 
     python -m eval.memorybench runs=runs/memorybench out=results [publish_weights=results/weights] [readme=README.md]
     python -m eval.memorybench runs=runs/memorybench out=results plan=true
+    python -m eval.memorybench runs=null factors=runs/memorybench_factors out=results
 
 Reads the run folders under ``runs`` (``eval.memorybench_rows``: per task the closed loop, the open loop and the
 training of both policies, and the random-pose baseline's closed loop) and writes into the ``out`` folder
@@ -22,6 +23,12 @@ to be there and fresh: ``<task> run`` (missing, or stale only in the earlier tab
 but stale run under ``runs``: moved aside first), ``random run|rerun``. The curves picture shows the tasks whose
 rows have their curves (rows written before curves were recorded have none, and are named on stdout); when no task
 has them, the existing picture is left as it is.
+
+``factors=DIR`` (``make memorybench-factors``) also reads the published policies' evaluations under each Colosseum
+factor, ``DIR/<task>/<policy>/<factor>/results.json``, into the file's ``"factors"`` block
+(``eval.memorybench_factors``; entries the earlier file has and ``DIR`` lacks are kept, and without ``factors`` the
+earlier block is kept as it is) and writes ``memorybench_cpu_factors.md`` and ``_factors.png``, success per factor
+beside the unperturbed row. ``runs=null`` keeps the earlier file's rows as they are (for ``factors`` alone).
 """
 from __future__ import annotations
 
@@ -38,7 +45,8 @@ TABLE_NAME = "memorybench_cpu"
 
 @dataclass
 class MemoryBenchConfig:
-    runs: str = setting("runs/memorybench", help="the per-task run folders of make reproduce")
+    runs: str | None = setting("runs/memorybench", help="the per-task run folders of make reproduce (null: the "
+                                                        "rows of the earlier memorybench_cpu.json as they are)")
     out: str = setting("results", help="folder of memorybench_cpu.json, .md and _curves.png (the rows of its "
                                        "earlier memorybench_cpu.json that runs lacks are kept)")
     publish_weights: str | None = setting(None, help="also publish each trained row's weights as "
@@ -47,6 +55,10 @@ class MemoryBenchConfig:
                                                      "say weights: null)")
     readme: str | None = setting(None, help="also write the table between the memorybench-table start and end "
                                             "marker lines of this file, e.g. README.md (null: no file)")
+    factors: str | None = setting(None, help="also read the per-factor evaluations <factors>/<task>/<policy>/"
+                                             "<factor>/ (make memorybench-factors) into the file's factors block "
+                                             "and write memorybench_cpu_factors.md and .png (null: keep the "
+                                             "earlier block)")
     plan: bool = setting(False, help="write nothing; print '<task> run|rerun' per task (or 'random') whose rows "
                                      "are missing or stale, what make reproduce runs")
 
@@ -66,20 +78,40 @@ class MemoryBenchConfig:
 
 def main(argv: list[str] | None = None) -> int:
     config = parse_command(PROG, __doc__, MemoryBenchConfig, argv)
+    from eval.memorybench_factors import collect_factors, factors_markdown, plot_factors, stale_factor_entries
     from eval.memorybench_report import learning_curves, markdown, plot_curves, readme_with_table
-    from eval.memorybench_rows import collect, read_table, stale_rows, table_document, tasks_to_run
+    from eval.memorybench_rows import collect, read_document, stale_rows, table_document, tasks_to_run
+    from sam2act_ms.utils.cli import InputError
     from sam2act_ms.utils.io import write_bytes_atomic, write_json_atomic
 
     with input_errors(command_name(PROG)):
-        previous = read_table(config.path(".json"))
-        if config.plan:
+        document = read_document(config.path(".json")) or {}
+        previous, factors = document.get("tasks"), document.get("factors")
+        if config.runs is None:
+            if previous is None or config.plan or config.publish_weights is not None:
+                raise InputError(f"runs=null needs an earlier {config.path('.json')} to keep the rows of, and "
+                                 "neither plan nor publish_weights")
+            table, kept = previous, []
+        elif config.plan:
             for task, action in tasks_to_run(Path(config.runs), previous):
                 print(task, action)
             return 0
-        weights_dir = None if config.publish_weights is None else Path(config.publish_weights)
-        table, kept = collect(Path(config.runs), previous, weights_dir)
+        else:
+            weights_dir = None if config.publish_weights is None else Path(config.publish_weights)
+            table, kept = collect(Path(config.runs), previous, weights_dir)
+        if config.factors is not None:
+            factors, kept_factors = collect_factors(Path(config.factors), factors)
+            if kept_factors:
+                print(f"kept from the earlier {config.path('.json')} (not in {config.factors}): "
+                      f"{', '.join(kept_factors)}")
     stale = stale_rows(table)
-    write_json_atomic(config.path(".json"), table_document(table))
+    write_json_atomic(config.path(".json"), table_document(table, factors))
+    if config.factors is not None:
+        stale_factors = stale_factor_entries(factors, table)
+        write_bytes_atomic(config.path("_factors.md"), factors_markdown(factors, table, stale_factors).encode())
+        plot_factors(factors, table, config.path("_factors.png"))
+        for task, policy, setting in stale_factors:
+            print(f"stale factor entry (its weights are not the row's): {task} {policy} {setting}")
     write_bytes_atomic(config.path(".md"), markdown(table, stale).encode())
     if config.readme is not None:
         write_bytes_atomic(config.readme, readme_with_table(Path(config.readme), markdown(table, stale)).encode())

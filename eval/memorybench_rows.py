@@ -35,7 +35,7 @@ POLICIES = {"sam2act": "stage1", "sam2act_plus": "stage2"}
 BASELINE = "random"  # <runs>/random/: ``python -m eval checkpoint=random`` over every task
 CODE_PARTS = {  # the code a row's numbers depend on besides its demonstrators (``stale_reasons``)
     "model": ("sam2act_ms/models", "sam2act_ms/geometry", "configs/model"),
-    "trainer": ("trainer", "sam2act_ms/data", "configs/train"),
+    "trainer": ("trainer", ":(exclude)trainer/bench.py", "sam2act_ms/data", "configs/train"),  # not its benchmark
     "executor": ("eval/__main__.py", "eval/closed_loop.py", "eval/runner.py", "eval/records.py", "eval/summary.py",
                  "eval/rollout.py", "eval/prediction.py", "eval/open_loop.py", "eval/held_out_demos.py",
                  "eval/baselines.py", "tasks/planner.py"),
@@ -53,22 +53,32 @@ TABLE_FORMAT_VERSION = 1
 """``format_version`` of ``memorybench_cpu.json``: ``{"format_version": 1, "tasks": {task: {policy: row}}}``."""
 
 
-def read_table(path: Path) -> dict | None:
-    """The ``{task: {policy: row}}`` of the table file ``path`` (``memorybench_cpu.json``), None when there is none;
-    :class:`InputError` when it is not JSON or of another format version."""
+def read_document(path: Path) -> dict | None:
+    """The table file ``path`` (``memorybench_cpu.json``: ``{"format_version", "tasks", "factors"?}``), None when
+    there is none; :class:`InputError` when it is not JSON or of another format version."""
     from sam2act_ms.utils.io import require_format_version
 
     document = read_json_file(path)
-    if document is None:
-        return None
-    require_format_version(document, TABLE_FORMAT_VERSION, path,
-                           "move it aside and run `make reproduce` (or python -m eval.memorybench runs=...) again")
-    return document["tasks"]
+    if document is not None:
+        require_format_version(document, TABLE_FORMAT_VERSION, path,
+                               "move it aside and run `make reproduce` (or python -m eval.memorybench runs=...) "
+                               "again")
+    return document
 
 
-def table_document(table: dict) -> dict:
-    """What ``memorybench_cpu.json`` holds for ``table`` (``{task: {policy: row}}``): ``read_table``'s inverse."""
-    return {"format_version": TABLE_FORMAT_VERSION, "tasks": table}
+def read_table(path: Path) -> dict | None:
+    """The ``{task: {policy: row}}`` of the table file ``path`` (``read_document``), None when there is none."""
+    document = read_document(path)
+    return None if document is None else document["tasks"]
+
+
+def table_document(table: dict, factors: dict | None = None) -> dict:
+    """What ``memorybench_cpu.json`` holds for ``table`` (``{task: {policy: row}}``) and the per-factor block
+    (``eval.memorybench_factors``; left out when None): ``read_document``'s inverse."""
+    document = {"format_version": TABLE_FORMAT_VERSION, "tasks": table}
+    if factors is not None:
+        document["factors"] = factors
+    return document
 
 
 def read_evaluation(path: Path) -> dict | None:

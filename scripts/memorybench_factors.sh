@@ -27,3 +27,5 @@ for policy in "${POLICIES[@]}"; do  # SAM2Act+ first: whether a memory survives 
         done
     done
 done
+$PY -m eval.memorybench runs=null factors="$OUT" out="$RESULTS"
+echo "[memorybench-factors] wrote the factors block of $RESULTS/memorybench_cpu.json, memorybench_cpu_factors.md and .png"

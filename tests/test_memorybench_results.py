@@ -14,16 +14,16 @@ def _write(path, data) -> None:
     path.write_text(json.dumps(data))
 
 
-def _closed_loop(task: str, successes: list[bool], decision: dict | None = None) -> dict:
+def _closed_loop(task: str, successes: list[bool], decision: dict | None = None, weights: str = "0" * 64) -> dict:
     episodes = [{"task": task, "seed": 1_000_000 + i, "variation": i % 3, "success": s, "keyframes": 12,
                  "planning_failures": 0, "seconds": 1.0,
                  "subgoals": {"closed": True, "button_pressed": True, "reopened": s, "success": s}}
                 for i, s in enumerate(successes)]
     per_variation = {str(v): sum(e["success"] for e in episodes if e["variation"] == v) / 2 for v in range(3)}
-    return {"format_version": RESULTS_FORMAT_VERSION,
+    return {"format_version": RESULTS_FORMAT_VERSION, "checkpoint": {"sha256": weights, "stage": "stage2"},
             "tasks": {task: {"episodes": len(episodes), "successes": sum(successes),
                              "success_rate": sum(successes) / len(successes), "per_variation": per_variation,
-                             "closed_loop_decision": decision}},
+                             "closed_loop_decision": decision, "planning_failures": 0, "keyframes_mean": 12.0}},
             "episodes": {task: episodes}}
 
 
@@ -267,6 +267,7 @@ def test_changed_code_counts_code_not_comments_docstrings_or_layout(tmp_path, mo
     (tmp_path / "pkg/a.py").write_text("def f(x):\n    return x + 2\n")
     (tmp_path / "pkg/c.py").write_text("y = 1\n")  # new, untracked
     assert provenance.changed_code(commit, ("pkg",)) == ["pkg/a.py", "pkg/c.py"]
+    assert provenance.changed_code(commit, ("pkg", ":(exclude)pkg/c.py")) == ["pkg/a.py"]  # as CODE_PARTS excludes
     (tmp_path / "pkg/b.yaml").write_text("size: 16\n")
     assert provenance.changed_code(commit, ("pkg/b.yaml",)) == ["pkg/b.yaml"]
     assert provenance.changed_code("f" * 40, ("pkg",)) is None  # not in this history
@@ -291,3 +292,53 @@ def test_a_row_is_stale_when_its_demos_or_code_differ_from_todays(monkeypatch):
     row["provenance"]["demonstrator_versions"] = {task: ["0000000000000000"]}
     assert memorybench_rows.stale_reasons(task, "sam2act", row)[0] == (
         f"demonstrators: its demos are of version ['0000000000000000'], today's is {today}")
+
+
+def test_the_factor_block_holds_each_policy_under_each_factor_and_keeps_what_a_later_run_lacks(tmp_path, capsys):
+    task, published = "ReopenDrawer-v1", "a" * 64
+    out = tmp_path / "results"
+    row = memorybench_rows.closed_loop_row(_closed_loop(task, [True] * 6), task)
+    row["weights"] = {"path": "w.safetensors", "sha256": published}
+    _write(out / "memorybench_cpu.json", memorybench_rows.table_document({task: {"sam2act_plus": row}}))
+    factors = tmp_path / "factors"
+    decision = {"right": 4, "wrong": 2, "never_reached": 0, "accuracy": 0.6667}
+    _write(factors / task / "sam2act_plus/light_color/results.json",
+           _closed_loop(task, [True, True, False, True, False, True], decision, published))
+    _write(factors / task / "sam2act/mo_color/results.json",
+           _closed_loop(task, [False] * 6, weights="b" * 64))  # not the weights the table publishes (it has none)
+
+    assert memorybench.main(["runs=null", f"factors={factors}", f"out={out}"]) == 0
+    assert "stale factor entry (its weights are not the row's): ReopenDrawer-v1 sam2act mo_color" in \
+        capsys.readouterr().out
+    block = memorybench_rows.read_document(out / "memorybench_cpu.json")["factors"][task]
+    light = block["sam2act_plus"]["light_color"]
+    assert light["success"] == pytest.approx(4 / 6) and light["episodes"] == 6
+    assert light["closed_loop_decision"] == decision and light["weights_sha256"] == published
+    assert light["subgoals"]["reopened"] == pytest.approx(4 / 6, abs=1e-4)
+    assert block["sam2act"]["mo_color"]["success"] == 0.0
+    md = (out / "memorybench_cpu_factors.md").read_text()
+    assert "| setting | ReopenDrawer-v1 SAM2Act | ReopenDrawer-v1 SAM2Act+ |" in md
+    assert "| none (the table's row) | – | 100 |" in md  # the table's SAM2Act+ row; it has no SAM2Act row
+    assert "| mo_color | 0 (stale) | – |" in md and "| light_color | – | 67 (4/2/0) |" in md
+    assert (out / "memorybench_cpu_factors.png").read_bytes()[:4] == b"\x89PNG"
+
+    # a later run with one new factor keeps the earlier entries; one without factors keeps the block
+    _write(factors / task / "sam2act_plus/mo_color/results.json", _closed_loop(task, [False] * 6, decision, published))
+    (factors / task / "sam2act_plus/light_color/results.json").unlink()
+    assert memorybench.main(["runs=null", f"factors={factors}", f"out={out}"]) == 0
+    assert "ReopenDrawer-v1 sam2act_plus light_color" in capsys.readouterr().out  # named as kept
+    assert memorybench.main(["runs=null", f"out={out}"]) == 0
+    block = memorybench_rows.read_document(out / "memorybench_cpu.json")["factors"][task]
+    assert set(block["sam2act_plus"]) == {"mo_color", "light_color"}
+    assert block["sam2act_plus"]["light_color"]["success"] == pytest.approx(4 / 6)
+
+
+def test_a_factor_folder_that_is_not_a_factor_is_refused_by_name(tmp_path, capsys):
+    task = "ReopenDrawer-v1"
+    out = tmp_path / "results"
+    _write(out / "memorybench_cpu.json", memorybench_rows.table_document({task: {}}))
+    _write(tmp_path / "factors" / task / "sam2act/none/results.json", _closed_loop(task, [True] * 6))
+    with pytest.raises(SystemExit):
+        memorybench.main(["runs=null", f"factors={tmp_path / 'factors'}", f"out={out}"])
+    err = capsys.readouterr().err
+    assert "sam2act/none is not a factor's evaluation" in err and "mo_color" in err

@@ -176,7 +176,8 @@ def stage2_windows(replay: KeyframeReplay, plus_model: str, window: int, repeats
     plus = build_sam2act_plus(load_plus_config(plus_model)).train()
     plus.freeze_for_stage2()
     optimizer = torch.optim.AdamW(list(plus.stage2_parameters()), lr=1e-4)
-    samples = [replay.window_buffer(window, 1, torch.Generator().manual_seed(0)).sample() for _ in range(repeats + 1)]
+    windows = replay.window_buffer(window, 1, torch.Generator().manual_seed(0))
+    samples = [windows.sample() for _ in range(repeats + 1)]  # repeats + 1 different windows, the first a warm-up
     augment, cpu = AugmentConfig(enabled=False), torch.device("cpu")
     kept = FrozenCoarseFeatures(plus, replay.instructions, augment, cpu)
     for sample in samples:
