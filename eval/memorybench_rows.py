@@ -13,12 +13,14 @@ Per task folder ``<runs>/<task>/`` (written by ``scripts/reproduce_task.sh``): `
      "training": {"steps", "seconds", "steps_per_second", "augment": {..}, "curve": [[step, {..}], ..]},
      "provenance": {"commit", "dirty", "demonstrator_versions", "machine", "test_seeds",
                     "wall_seconds": {"training", "evaluation"}},
-     "weights": {"path", "sha256"} | null}
+     "weights": {"path", "sha256"} | null,
+     "minutes": {"demos", "stage1", "stage2", "eval"} | null}
 
 ``provenance`` comes from the stage's ``summary.json`` (the commit and machine it trained on, its demos'
 demonstrator versions, its wall time) and the closed loop's records (the test seeds, the evaluation's wall time,
 ``evaluation_code``: the commit that wrote its results.json); the random baseline has no training, so only the
-latter. ``weights`` names the published weights of the policy (``eval.publish``) when ``publish_row`` wrote them
+latter. ``minutes`` are the task's wall minutes per phase of ``scripts/reproduce_task.sh`` (summed over its resumed
+runs, ``<runs>/<task>/phase_seconds``; the same in both policies' rows, null where not recorded). ``weights`` names the published weights of the policy (``eval.publish``) when ``publish_row`` wrote them
 from the checkpoint the closed loop evaluated, and is null otherwise: a row says explicitly whether it has weights.
 """
 from __future__ import annotations
@@ -105,7 +107,8 @@ def closed_loop_row(results: dict | None, task: str) -> dict | None:
     return {"success": summary["success_rate"], "episodes": summary["episodes"],
             "per_variation": summary["per_variation"], "subgoals": subgoals,
             "closed_loop_decision": summary.get("closed_loop_decision"),
-            "memory_decision": None, "open_loop": None, "training": None, "provenance": provenance, "weights": None}
+            "memory_decision": None, "open_loop": None, "training": None, "provenance": provenance, "weights": None,
+            "minutes": None}
 
 
 def seed_ranges(seeds: list[int]) -> str:
@@ -175,9 +178,22 @@ def policy_row(task_dir: Path, task: str, policy: str, weights_dir: Path | None 
         if config.is_file():  # the SE(3) augmentation the stage trained with (the one setting the tasks differ in)
             row["training"]["augment"] = load_yaml(config).get("augment")
         row["training"]["curve"] = learning_curve(task_dir / POLICIES[policy] / "metrics.jsonl", task)
+    row["minutes"] = phase_minutes(task_dir / "phase_seconds")
     if weights_dir is not None:
         publish_row(row, task_dir, task, policy, results["checkpoint"], weights_dir)
     return row
+
+
+def phase_minutes(path: Path) -> dict[str, float] | None:
+    """{phase: wall minutes} from the ``<phase> <seconds>`` lines of ``scripts/lib/phases.sh``'s file, None when
+    there is none."""
+    if not path.is_file():
+        return None
+    minutes = {}
+    for line in path.read_text().splitlines():
+        phase, seconds = line.split()
+        minutes[phase] = round(int(seconds) / 60, 1)
+    return minutes
 
 
 def learning_curve(metrics: Path, task: str) -> list[list]:

@@ -55,18 +55,8 @@ say "tasks: ${TASKS[*]}; settings: $(cut -d' ' -f1 <<< "$PLAN" | tr '\n' ' ')"
 
 # Phase seconds, summed over the runs of this script into the same $OUT (a rerun that skips adds its checks).
 mkdir -p "$OUT"
-TIMES=$OUT/phase_seconds
-declare -A SPENT=([demos]=0 [train]=0 [eval]=0)
-if [ -f "$TIMES" ]; then
-    while read -r phase seconds; do SPENT[$phase]=$seconds; done < "$TIMES"
-fi
-phase_start() { PHASE_T0=$(date +%s); }
-phase_end() {
-    SPENT[$1]=$(( SPENT[$1] + $(date +%s) - PHASE_T0 ))
-    printf 'demos %s\ntrain %s\neval %s\n' "${SPENT[demos]}" "${SPENT[train]}" "${SPENT[eval]}" > "$TIMES.tmp"
-    mv "$TIMES.tmp" "$TIMES"
-}
-minutes() { awk -v s="${SPENT[$1]}" 'BEGIN { printf "%.1f", s / 60 }'; }
+source scripts/lib/phases.sh
+phases_init "$OUT/phase_seconds" demos train eval
 
 REUSE=0
 if [ "$RETRAIN" != 1 ] && [ -f "$WEIGHTS" ]; then
@@ -120,5 +110,5 @@ $PY -m eval checkpoint=random tasks="$TASK_LIST" episodes="$RANDOM_EPISODES" out
 phase_end eval
 
 $PY -m eval.colosseum results="$OUT/eval" out="$RESULT" random="$OUT/random" \
-    minutes.demos="$(minutes demos)" minutes.train="$(minutes train)" minutes.eval="$(minutes eval)"
+    minutes.demos="$(phase_minutes demos)" minutes.train="$(phase_minutes train)" minutes.eval="$(phase_minutes eval)"
 say "wrote $RESULT and the .md and .png beside it"

@@ -25,19 +25,28 @@ STAGE2_AUGMENT=${REPRO_STAGE2_AUGMENT:-false}    # one SE(3) draw per window (Pu
 WORKERS=${REPRO_WORKERS:-1}
 STAGE2_PROCS=${REPRO_STAGE2_PROCS:-1}            # stage-2 processes (torchrun, one thread and one window each per step)
 
+# Wall seconds per phase, summed over the runs of this script: the rows' "minutes" (eval.memorybench_rows).
+mkdir -p "$OUT"
+source scripts/lib/phases.sh
+phases_init "$OUT/phase_seconds" demos stage1 stage2 eval
+
+phase_start
 $PY -m tasks.generate tasks="$TASK" episodes="$TRAIN_EPISODES" out="$DATA/train" workers="$WORKERS"
 $PY -m tasks.generate tasks="$TASK" episodes="$VAL_EPISODES" seed_start="$VALIDATION_SEED_START" obs_every=100000 \
     out="$DATA/val" workers="$WORKERS"
 $PY -m tasks.generate tasks="$TASK" episodes="$TEST_EPISODES" seed_start="$TEST_SEED_START" obs_every=100000 \
     out="$DATA/test" workers="$WORKERS"
+phase_end demos
 
 COMMON=(data.tasks="[$TASK]" data.demos="$DATA/train" data.eval_demos="$DATA/val" run.eval_every="$EVAL_EVERY")
 STAGE1_DATA=(data.replay="$DATA/replay/$TASK")
 if [ "$STAGE1_EPISODES" -lt "$TRAIN_EPISODES" ]; then
     STAGE1_DATA=(data.replay="$DATA/replay/$TASK-first$STAGE1_EPISODES" data.episodes_per_task="$STAGE1_EPISODES")
 fi
+phase_start
 $PY -m trainer.stage1 --config configs/train/stage1_cpu.yaml "${COMMON[@]}" "${STAGE1_DATA[@]}" \
     run.dir="$OUT/stage1" run.steps="$STAGE1_STEPS" augment.yaw_range_deg="$AUGMENT_YAW_DEG"
+phase_end stage1
 # A window is unrolled step by step through small convolutions that one thread runs nearly as fast as two, so on a
 # CPU two single-threaded processes train about 1.4x the windows per second of one two-threaded process.
 STAGE2=("$PY" -m trainer.stage2)
@@ -45,14 +54,18 @@ if [ "$STAGE2_PROCS" -gt 1 ]; then
     STAGE2=(env OMP_NUM_THREADS=1 "$(dirname "$PY")/torchrun" --standalone --nproc_per_node "$STAGE2_PROCS"
             -m trainer.stage2)
 fi
+phase_start
 "${STAGE2[@]}" --config configs/train/stage2_cpu.yaml "${COMMON[@]}" data.replay="$DATA/replay/$TASK" \
     run.dir="$OUT/stage2" run.steps="$STAGE2_STEPS" windows="$STAGE2_PROCS" \
     init="$OUT/stage1/checkpoints/last.pt" augment.enabled="$STAGE2_AUGMENT" augment.per_window=true \
     augment.yaw_range_deg="$AUGMENT_YAW_DEG"
+phase_end stage2
 
+phase_start
 for policy in sam2act:stage1 sam2act_plus:stage2; do
     name=${policy%%:*}
     ckpt="$OUT/${policy##*:}/checkpoints/last.pt"
     $PY -m eval.offline checkpoint="$ckpt" demos="$DATA/test" tasks="$TASK" out="$OUT/offline_$name"
     $PY -m eval checkpoint="$ckpt" tasks="$TASK" episodes="$TEST_EPISODES" out="$OUT/eval_$name"
 done
+phase_end eval

@@ -48,6 +48,7 @@ def test_the_table_puts_both_policies_side_by_side(tmp_path, capsys):
         {"step": 10, "train/loss": 3.0},
         {"step": 500, f"eval/{task}/fine_cm_median": 3.4, f"eval/{task}/memory_decision": 0.33},
         {"step": 1000, f"eval/{task}/fine_cm_median": 0.8, f"eval/{task}/memory_decision": 0.33}]) + "\n")
+    (runs / task / "phase_seconds").write_text("demos 300\nstage1 2710\nstage2 0\neval 93\n")  # scripts/lib/phases.sh
     (runs / "PutBlockBack-v1").mkdir()  # not run yet: left out
 
     assert memorybench.main([f"runs={runs}", f"out={tmp_path / 'results'}"]) == 0
@@ -58,6 +59,7 @@ def test_the_table_puts_both_policies_side_by_side(tmp_path, capsys):
     assert plain["memory_decision"] == 0.3333 and plus["memory_decision"] == 1.0
     assert plain["subgoals"] == {"closed": 1.0, "button_pressed": 1.0, "reopened": pytest.approx(2 / 6, abs=1e-4)}
     assert plain["training"]["steps"] == 3000 and plus["training"] is None
+    assert plain["minutes"] == plus["minutes"] == {"demos": 5.0, "stage1": 45.2, "stage2": 0.0, "eval": 1.6}
     assert plain["training"]["augment"] == {"enabled": True, "yaw_range_deg": 0.0}  # from the run's config.yaml
     md = (tmp_path / "results/memorybench_cpu.md").read_text()
     assert "| ReopenDrawer-v1 | SAM2Act+ | **100** (6/6) (84) |" in md and "(48)" in md
@@ -342,3 +344,19 @@ def test_a_factor_folder_that_is_not_a_factor_is_refused_by_name(tmp_path, capsy
         memorybench.main(["runs=null", f"factors={tmp_path / 'factors'}", f"out={out}"])
     err = capsys.readouterr().err
     assert "sam2act/none is not a factor's evaluation" in err and "mo_color" in err
+
+
+def test_phase_seconds_add_up_over_the_runs_of_a_resumed_script(tmp_path):
+    """scripts/lib/phases.sh, as reproduce_task.sh and colosseum.sh use it: a rerun adds to the file, and what
+    ``phase_minutes`` reads back is what the rows record."""
+    import subprocess
+    from pathlib import Path
+
+    file = tmp_path / "phase_seconds"
+    script = (f"source {Path(__file__).parents[1] / 'scripts/lib/phases.sh'}; phases_init {file} demos eval; "
+              "phase_start; PHASE_T0=$((PHASE_T0 - 90)); phase_end demos; phase_minutes demos")
+    for expected in ("1.5", "3.0"):
+        out = subprocess.run(["bash", "-euo", "pipefail", "-c", script], capture_output=True, text=True, check=True)
+        assert out.stdout == expected
+    assert file.read_text() == "demos 180\neval 0\n"
+    assert memorybench_rows.phase_minutes(file) == {"demos": 3.0, "eval": 0.0}
