@@ -140,3 +140,27 @@ def plot_factors(block: dict, table: dict, path: Path) -> None:
     fig.savefig(buffer, format="png", dpi=90)
     plt.close(fig)
     write_bytes_atomic(path, buffer.getvalue())
+
+
+def evaluations_to_run(table_path: str | Path, episodes: int, tasks: list[str], policies: list[str],
+                       settings: list[str]) -> list[str]:
+    """``"task policy setting"`` of each evaluation ``make memorybench-factors`` still has to run: those whose entry
+    in the table file's block is missing, has fewer than ``episodes`` episodes, or measured other weights than the
+    row publishes (so a fresh machine, whose ``runs/`` is gone, runs only what the published block lacks).
+    :class:`InputError` for a policy or setting that is not one."""
+    from eval.memorybench_rows import read_document
+
+    for name, values, allowed in (("policies", policies, tuple(POLICIES)), ("settings", settings, FACTOR_SETTINGS)):
+        if bad := [v for v in values if v not in allowed]:
+            raise InputError(f"{name}: {bad} are not among {', '.join(allowed)}")
+    document = read_document(Path(table_path)) or {}
+    block, table = document.get("factors") or {}, document.get("tasks") or {}
+    stale = set(stale_factor_entries(block, table))
+    todo = []
+    for task in tasks:
+        for policy in policies:
+            for setting in settings:
+                entry = block.get(task, {}).get(policy, {}).get(setting)
+                if entry is None or entry["episodes"] < episodes or (task, policy, setting) in stale:
+                    todo.append(f"{task} {policy} {setting}")
+    return todo

@@ -18,14 +18,29 @@ WEIGHTS=${FACTORS_WEIGHTS:-results/weights}
 OUT=${FACTORS_OUT:-runs/memorybench_factors}
 RESULTS=${FACTORS_RESULTS:-results}  # the folder of memorybench_cpu.json
 
-for policy in "${POLICIES[@]}"; do  # SAM2Act+ first: whether a memory survives the factor is the question
-    for task in "${TASKS[@]}"; do
-        for setting in "${SETTINGS[@]}"; do
-            echo "[memorybench-factors] $task $policy $setting"
-            $PY -m eval checkpoint="$WEIGHTS/$task/$policy.safetensors" tasks="$task" episodes="$EPISODES" \
-                perturbation="$setting" out="$OUT/$task/$policy" workers="$WORKERS" video=false
-        done
-    done
-done
-$PY -m eval.memorybench runs=null factors="$OUT" out="$RESULTS"
-echo "[memorybench-factors] wrote the factors block of $RESULTS/memorybench_cpu.json, memorybench_cpu_factors.md and .png"
+# What the published block lacks, SAM2Act+ first (whether a memory survives a factor is the question); an
+# evaluation whose episodes are under $OUT already reruns none of them.
+TODO=$($PY - "$RESULTS/memorybench_cpu.json" "$EPISODES" "${TASKS[*]}" "${POLICIES[*]}" "${SETTINGS[*]}" <<'EOF'
+import sys
+
+from eval.memorybench_factors import evaluations_to_run
+from sam2act_ms.utils.cli import InputError
+
+try:
+    print("\n".join(evaluations_to_run(sys.argv[1], int(sys.argv[2]), *(names.split() for names in sys.argv[3:]))))
+except InputError as e:
+    sys.exit(f"scripts/memorybench_factors.sh: FACTORS_POLICIES / FACTORS_SETTINGS: {e}")
+EOF
+)
+echo "[memorybench-factors] $(grep -c . <<< "$TODO" || true) evaluations to run"
+while read -r task policy setting; do
+    [ -n "$task" ] || continue
+    echo "[memorybench-factors] $task $policy $setting"
+    $PY -m eval checkpoint="$WEIGHTS/$task/$policy.safetensors" tasks="$task" episodes="$EPISODES" \
+        perturbation="$setting" out="$OUT/$task/$policy" workers="$WORKERS" video=false < /dev/null
+done <<< "$TODO"
+if [ -d "$OUT" ]; then
+    $PY -m eval.memorybench runs=null factors="$OUT" out="$RESULTS"
+    echo "[memorybench-factors] wrote the factors block of $RESULTS/memorybench_cpu.json," \
+         "memorybench_cpu_factors.md and .png"
+fi

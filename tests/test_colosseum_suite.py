@@ -189,7 +189,14 @@ def test_factors_follow_the_papers_table_and_the_rest_raise(env_id):
     assert ({"object_mass", "object_friction"} <= applicable) == bool(rigid)
 
 
-@pytest.mark.parametrize("env_id", COLOSSEUM_TASKS)
+# make test runs the next test on the 8 tasks quickest to build (articulated and rigid ones, with mass ranges and
+# distractors: every kind of factor); make test-slow runs it on the other 12 as well (2-3x as long each).
+QUICK_TO_BUILD = {"BasketballInHoop-v1", "CloseBox-v1", "EmptyDishwasher-v1", "GetIceFromFridge-v1", "OpenDrawer-v1",
+                  "ReachAndDrag-v1", "ScoopWithSpatula-v1", "TurnOvenOn-v1"}
+
+
+@pytest.mark.parametrize("env_id", [t if t in QUICK_TO_BUILD else pytest.param(t, marks=pytest.mark.slow)
+                                    for t in COLOSSEUM_TASKS])
 def test_none_is_bit_identical_and_a_seed_brings_back_the_perturbed_scene(env_id):
     plain, none = make_state_env(env_id), make_state_env(env_id, perturbation="none")
     for env in (plain, none):

@@ -20,13 +20,14 @@ def test_unknown_perturbation_is_rejected_with_the_valid_names(tmp_path, capsys)
 
 @pytest.mark.render
 def test_table_color_demo_keeps_the_motion_and_repaints_the_observations(tmp_path):
-    common = dict(task="PutBlockBack-v1", episodes=1, obs_every=100_000, image_size=32)
+    common = dict(task="CloseLaptopLid-v1", episodes=1, obs_every=100_000, image_size=32)  # a short demo
     plain = generate(GenerateConfig(out=str(tmp_path / "none"), **common))
     painted = generate(GenerateConfig(out=str(tmp_path / "table_color"), perturbation=("table_color",), **common))
     assert plain["episodes_succeeded"] == painted["episodes_succeeded"] == 1
     assert painted["perturbation"] == ["table_color"] and plain["perturbation"] is None
 
-    a, b = (load_episode(episode_paths(tmp_path / run / "PutBlockBack-v1", 0)["json"]) for run in ("none", "table_color"))
+    a, b = (load_episode(episode_paths(tmp_path / run / "CloseLaptopLid-v1", 0)["json"])
+            for run in ("none", "table_color"))
     # A visual factor leaves the physics alone: the same actions, step for step.
     np.testing.assert_array_equal(a.trajectory.actions, b.trajectory.actions)
     rgb_a = a.observation(0)["sensor_data"]["front"]["rgb"].astype(float)

@@ -5,8 +5,9 @@ import json
 
 import pytest
 
-from eval import memorybench, memorybench_rows
+from eval import memorybench, memorybench_factors, memorybench_rows
 from eval.records import RESULTS_FORMAT_VERSION
+from sam2act_ms.utils.cli import InputError
 
 
 def _write(path, data) -> None:
@@ -323,6 +324,14 @@ def test_the_factor_block_holds_each_policy_under_each_factor_and_keeps_what_a_l
     assert "| none (the table's row) | – | 100 |" in md  # the table's SAM2Act+ row; it has no SAM2Act row
     assert "| mo_color | 0 (stale) | – |" in md and "| light_color | – | 67 (4/2/0) |" in md
     assert (out / "memorybench_cpu_factors.png").read_bytes()[:4] == b"\x89PNG"
+    # what make memorybench-factors still runs: the missing, the stale, and those with too few episodes
+    todo = memorybench_factors.evaluations_to_run(out / "memorybench_cpu.json", 6, [task], ["sam2act_plus", "sam2act"],
+                                                  ["light_color", "mo_color"])
+    assert todo == [f"{task} sam2act_plus mo_color", f"{task} sam2act light_color", f"{task} sam2act mo_color"]
+    assert f"{task} sam2act_plus light_color" in memorybench_factors.evaluations_to_run(
+        out / "memorybench_cpu.json", 7, [task], ["sam2act_plus"], ["light_color"])
+    with pytest.raises(InputError, match=r"settings: \['none'\] are not among mo_color"):
+        memorybench_factors.evaluations_to_run(out / "memorybench_cpu.json", 6, [task], ["sam2act"], ["none"])
 
     # a later run with one new factor keeps the earlier entries; one without factors keeps the block
     _write(factors / task / "sam2act_plus/mo_color/results.json", _closed_loop(task, [False] * 6, decision, published))
