@@ -106,6 +106,11 @@ def factors_markdown(block: dict, table: dict, stale: list[tuple[str, str, str]]
         cells = [_cell(e) + (" (stale)" if (t, p, setting) in (stale or []) else "")
                  for (t, p), e in zip(columns, entries)]
         lines.append(f"| {setting} | " + " | ".join(cells) + " |")
+    means = []
+    for task, policy in columns:
+        rates = [e["success"] for s, e in block[task][policy].items() if s in FACTORS]
+        means.append(f"{100 * sum(rates) / len(rates):.0f} ({len(rates)} factors)" if rates else "–")
+    lines.append("| **mean over the factors** | " + " | ".join(means) + " |")
     n = "/".join(str(n) for n in sorted(episodes))
     return (f"Success % under each Colosseum factor ({n} test episodes per cell, variations cycled; in brackets the "
             "closed-loop memory decisions right / wrong / never reached):\n\n" + "\n".join(lines) + "\n")

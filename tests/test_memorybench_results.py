@@ -323,6 +323,7 @@ def test_the_factor_block_holds_each_policy_under_each_factor_and_keeps_what_a_l
     assert "| setting | ReopenDrawer-v1 SAM2Act | ReopenDrawer-v1 SAM2Act+ |" in md
     assert "| none (the table's row) | – | 100 |" in md  # the table's SAM2Act+ row; it has no SAM2Act row
     assert "| mo_color | 0 (stale) | – |" in md and "| light_color | – | 67 (4/2/0) |" in md
+    assert "| **mean over the factors** | 0 (1 factors) | 67 (1 factors) |" in md
     assert (out / "memorybench_cpu_factors.png").read_bytes()[:4] == b"\x89PNG"
     # what make memorybench-factors still runs: the missing, the stale, and those with too few episodes
     todo = memorybench_factors.evaluations_to_run(out / "memorybench_cpu.json", 6, [task], ["sam2act_plus", "sam2act"],
