@@ -110,8 +110,8 @@ def main(argv: list[str] | None = None) -> int:
         stale_factors = stale_factor_entries(factors, table)
         write_bytes_atomic(config.path("_factors.md"), factors_markdown(factors, table, stale_factors).encode())
         plot_factors(factors, table, config.path("_factors.png"))
-        for task, policy, setting in stale_factors:
-            print(f"stale factor entry (its weights are not the row's): {task} {policy} {setting}")
+        for task, policy, factor in stale_factors:
+            print(f"stale factor entry (its weights are not the row's): {task} {policy} {factor}")
     write_bytes_atomic(config.path(".md"), markdown(table, stale).encode())
     if config.readme is not None:
         write_bytes_atomic(config.readme, readme_with_table(Path(config.readme), markdown(table, stale)).encode())

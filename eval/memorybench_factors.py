@@ -16,6 +16,7 @@ from __future__ import annotations
 import io
 from pathlib import Path
 
+from eval.memorybench_report import NAMES
 from eval.memorybench_rows import POLICIES, closed_loop_row, read_evaluation
 from sam2act_ms.utils.cli import InputError
 from sam2act_ms.utils.io import write_bytes_atomic
@@ -23,7 +24,6 @@ from tasks.perturbations.factors import ALL, FACTORS
 
 FACTOR_SETTINGS = (*FACTORS, ALL)
 """The settings a per-factor entry may have: the 14 factors and all of them at once (``none`` is the table's row)."""
-NAMES = {"sam2act": "SAM2Act", "sam2act_plus": "SAM2Act+"}
 
 
 def factor_entry(results: dict, task: str) -> dict:
@@ -82,6 +82,11 @@ def stale_factor_entries(block: dict, table: dict) -> list[tuple[str, str, str]]
     return stale
 
 
+def _columns(block: dict) -> list[tuple[str, str]]:
+    """(task, policy) of the block's columns: its tasks in order, each policy it has."""
+    return [(task, policy) for task in block for policy in POLICIES if policy in block[task]]
+
+
 def _cell(entry: dict | None) -> str:
     if entry is None:
         return "–"
@@ -93,7 +98,7 @@ def _cell(entry: dict | None) -> str:
 def factors_markdown(block: dict, table: dict, stale: list[tuple[str, str, str]] | None = None) -> str:
     """Success % per factor (rows) and task and policy (columns), with the closed-loop decisions right / wrong /
     never reached, the unperturbed row (``none``, the table's) first; a stale entry is marked."""
-    columns = [(task, policy) for task in block for policy in POLICIES if policy in block[task]]
+    columns = _columns(block)
     header = " | ".join(f"{task} {NAMES[policy]}" for task, policy in columns)
     lines = [f"| setting | {header} |", "|---|" + "---|" * len(columns)]
     none = [table.get(task, {}).get(policy) for task, policy in columns]
@@ -124,7 +129,7 @@ def plot_factors(block: dict, table: dict, path: Path) -> None:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    columns = [(task, policy) for task in block for policy in POLICIES if policy in block[task]]
+    columns = _columns(block)
     settings = ["none", *(s for s in FACTOR_SETTINGS if any(s in block[t][p] for t, p in columns))]
     values = np.full((len(settings), len(columns)), np.nan)
     for j, (task, policy) in enumerate(columns):

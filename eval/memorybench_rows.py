@@ -20,8 +20,8 @@ Per task folder ``<runs>/<task>/`` (written by ``scripts/reproduce_task.sh``): `
 demonstrator versions, its wall time) and the closed loop's records (the test seeds, the evaluation's wall time,
 ``evaluation_code``: the commit that wrote its results.json); the random baseline has no training, so only the
 latter. ``minutes`` are the task's wall minutes per phase of ``scripts/reproduce_task.sh`` (summed over its resumed
-runs, ``<runs>/<task>/phase_seconds``; the same in both policies' rows, null where not recorded). ``weights`` names the published weights of the policy (``eval.publish``) when ``publish_row`` wrote them
-from the checkpoint the closed loop evaluated, and is null otherwise: a row says explicitly whether it has weights.
+runs, ``<runs>/<task>/phase_seconds``; the same in both policies' rows, null where not recorded). ``weights`` names
+the published weights of the policy (``eval.publish``) when ``publish_row`` wrote them from the checkpoint the closed loop evaluated, and is null otherwise: a row says explicitly whether it has weights.
 """
 from __future__ import annotations
 
@@ -52,7 +52,8 @@ def read_json_file(path: Path) -> dict | None:
 
 
 TABLE_FORMAT_VERSION = 1
-"""``format_version`` of ``memorybench_cpu.json``: ``{"format_version": 1, "tasks": {task: {policy: row}}}``."""
+"""``format_version`` of ``memorybench_cpu.json``: ``{"format_version": 1, "tasks": {task: {policy: row}}}``, and
+the optional per-factor block ``"factors"`` (``eval.memorybench_factors``)."""
 
 
 def read_document(path: Path) -> dict | None:

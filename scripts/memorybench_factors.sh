@@ -2,7 +2,7 @@
 # The MemoryBench tasks under every Colosseum factor (make memorybench-factors): each task's published SAM2Act+ and
 # SAM2Act (results/weights/<task>/) evaluated closed loop on the test seeds, variations cycled, once per factor;
 # then python -m eval.memorybench writes the per-factor block ("factors") of results/memorybench_cpu.json and its
-# table in results/memorybench_cpu.md. No training: the published weights are evaluated as they are.
+# table and heat map, results/memorybench_cpu_factors.md and .png. No training: the published weights are evaluated as they are.
 #   bash scripts/memorybench_factors.sh
 # Every evaluated episode is committed on its own, so the script can be stopped and run again. Sizes and places
 # come from the environment:
