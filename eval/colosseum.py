@@ -26,13 +26,12 @@ weights were trained on ``tasks`` for ``steps`` on ``train_episodes`` demos per 
 """
 from __future__ import annotations
 
-import math
 import sys
 from dataclasses import dataclass, fields
 from pathlib import Path
 
 from sam2act_ms.utils.cli import (InputError, at_least, check_output_file, command_name, input_errors,
-                                  parse_command, setting)
+                                  parse_command, phase_minutes, setting)
 
 PROG = "eval.colosseum"
 
@@ -103,18 +102,7 @@ class ColosseumConfig:
     def phase_minutes(self) -> dict[str, float] | None:
         """``{"demos": m, "train": m, "eval": m}``, or None when no phase's minutes are given; InputError when only
         some are, or one is not a finite number >= 0."""
-        given = {f.name: getattr(self.minutes, f.name) for f in fields(PhaseMinutes)}
-        if all(m is None for m in given.values()):
-            return None
-        missing = [name for name, m in given.items() if m is None]
-        if missing:
-            raise InputError(f"minutes lacks {', '.join(missing)}; give each of minutes.demos, minutes.train and "
-                             "minutes.eval")
-        for name, m in given.items():
-            at_least(f"minutes.{name}", m, 0)
-            if not math.isfinite(m):
-                raise InputError(f"minutes.{name}={m} is not a number of minutes")
-        return given
+        return phase_minutes("minutes", {f.name: getattr(self.minutes, f.name) for f in fields(PhaseMinutes)})
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -48,13 +48,16 @@ def evaluation_plan(tasks: list[str], settings: list[str] | None = None) -> list
 
 def reusable_weights(weights: str | Path, tasks: list[str], steps: int, train_episodes: int) -> str | None:
     """None when the published ``weights`` are a stage-1 policy trained on ``tasks`` (in that order) for ``steps``
-    steps on ``train_episodes`` demos per task by the code checked out now; else why not.
+    steps on ``train_episodes`` demos per task, by code that trains what today's code would, on demos of today's
+    demonstrators; else why not.
 
-    "The code checked out now" can only be told by the git commit (``sam2act_ms.utils.provenance.code_state``):
-    both the training's and the current work tree must be at the same commit and not differ from it. The demos'
-    demonstrator versions follow from the commit (``tasks.generate`` remakes demos of other code)."""
+    "Code that trains what today's would": the training's commit was recorded clean, and the model and trainer
+    code (``eval.memorybench_rows.CODE_PARTS``, as for a MemoryBench row) has not changed between it and this work
+    tree (``sam2act_ms.utils.provenance.changed_code``); a change elsewhere (the evaluation, the docs) keeps them."""
+    from eval.memorybench_rows import CODE_PARTS
     from sam2act_ms.models.published import check_published
-    from sam2act_ms.utils.provenance import code_state
+    from sam2act_ms.utils.provenance import changed_code
+    from tasks.generation.version import demonstrator_version
 
     path = Path(weights)
     if not path.is_file():
@@ -71,13 +74,22 @@ def reusable_weights(weights: str | Path, tasks: list[str], steps: int, train_ep
     for key, (want, got) in wanted.items():
         if want != got:
             return f"{path} has {key}={got!r}, not {want!r}"
-    trained, now = (record.get("code") or {}).get("training") or {}, code_state()
-    if not now.get("commit"):
-        return "the current code has no git commit to compare with"
-    if now.get("dirty"):
-        return f"the work tree differs from its commit {now['commit'][:7]}, so it cannot be matched"
-    if trained.get("commit") != now["commit"] or trained.get("dirty") is not False:
-        return (f"{path} was trained by commit {str(trained.get('commit'))[:7]}"
-                f"{' (dirty)' if trained.get('dirty') else ''}, not by {now['commit'][:7]}")
+    trained = (record.get("code") or {}).get("training") or {}
+    if not trained.get("commit"):
+        return f"{path} does not record the code that trained it"
+    commit = trained["commit"]
+    if trained.get("dirty") is not False:
+        return f"{path} was trained from a work tree that differed from commit {commit[:7]}"
+    for part in ("model", "trainer"):
+        changed = changed_code(commit, CODE_PARTS[part])
+        if changed is None:
+            return f"{path} was trained by commit {commit[:7]}, which is not in this clone's history"
+        if changed:
+            return f"{path} was trained by commit {commit[:7]}; its {part} code changed since: {', '.join(changed)}"
+    versions = record.get("demonstrator_versions") or {}
+    for task in tasks:
+        if versions.get(task) != [today := demonstrator_version(task)]:
+            return (f"{path} was trained on {task} demos of demonstrator version {versions.get(task)}, "
+                    f"not today's {today}")
     return None
 

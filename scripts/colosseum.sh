@@ -88,9 +88,15 @@ if [ "$REUSE" = 0 ]; then
     phase_end train
     CKPT=$OUT/stage1/checkpoints/last.pt
     if [ ! -f "$WEIGHTS" ] || [ "$CKPT" -nt "$WEIGHTS" ]; then
-        $PY -m eval.publish checkpoint="$CKPT" out="$WEIGHTS"
+        $PY -m eval.publish checkpoint="$CKPT" out="$WEIGHTS" minutes.demos="$(phase_minutes demos)" \
+            minutes.train="$(phase_minutes train)"
     fi
 fi
+# The demos' and the training's minutes in the result are those of the run that made the weights (recorded in their
+# JSON by eval.publish), also when this run reuses them; none when the weights do not record them.
+read -r DEMOS_MINUTES TRAIN_MINUTES <<< "$($PY -c 'import json, sys
+minutes = json.load(open(sys.argv[1])).get("minutes") or {}
+print(minutes.get("demos", ""), minutes.get("train", ""))' "${WEIGHTS%.safetensors}.json")"
 
 # Closed loop from the published weights: per setting, only on the tasks it applies to.
 VIDEO=(video_episodes="$VIDEO_EPISODES")
@@ -109,6 +115,9 @@ $PY -m eval checkpoint=random tasks="$TASK_LIST" episodes="$RANDOM_EPISODES" out
     max_keyframes="$MAX_KEYFRAMES" workers="$WORKERS" video=false
 phase_end eval
 
-$PY -m eval.colosseum results="$OUT/eval" out="$RESULT" random="$OUT/random" \
-    minutes.demos="$(phase_minutes demos)" minutes.train="$(phase_minutes train)" minutes.eval="$(phase_minutes eval)"
+MINUTES=()
+if [ -n "$TRAIN_MINUTES" ]; then
+    MINUTES=(minutes.demos="$DEMOS_MINUTES" minutes.train="$TRAIN_MINUTES" minutes.eval="$(phase_minutes eval)")
+fi
+$PY -m eval.colosseum results="$OUT/eval" out="$RESULT" random="$OUT/random" ${MINUTES[@]+"${MINUTES[@]}"}
 say "wrote $RESULT and the .md and .png beside it"

@@ -78,6 +78,7 @@ def test_published_weights_act_exactly_like_their_checkpoint(tmp_path, network, 
     assert record["training_config"] == {"run": {"steps": 7}} and record["saved_at"] == 1234.5
     assert record["code"]["training"] == CODE and set(record["code"]["publishing"]) == {"commit", "dirty"}
     assert record["demonstrator_versions"] == {"ReopenDrawer-v1": ["a1b2c3d4e5f60718"]}
+    assert "minutes" not in record, "none given"
     assert not list(out.parent.glob(".*.tmp"))  # written atomically: no temporary file left
 
     loaded, info = load_policy(out)
@@ -87,6 +88,20 @@ def test_published_weights_act_exactly_like_their_checkpoint(tmp_path, network, 
     assert list(theirs) == list(ours) and all(torch.equal(theirs[k], ours[k]) for k in theirs)
     for a, b in zip(actions(original), actions(loaded), strict=True):
         assert all(torch.equal(x, y) for x, y in zip(a, b, strict=True))
+
+
+def test_the_minutes_that_made_the_weights_are_recorded_both_or_none(tmp_path, capsys):
+    checkpoint, out = tmp_path / "last.pt", tmp_path / "w.safetensors"
+    write_checkpoint(checkpoint, "SAM2Act")
+    assert publish.main([f"checkpoint={checkpoint}", f"out={out}", "minutes.demos=9.5", "minutes.train=52"]) == 0
+    assert json.loads(record_path(out).read_text())["minutes"] == {"demos": 9.5, "train": 52.0}
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        publish.main([f"checkpoint={checkpoint}", f"out={out}", "minutes.train=52"])
+    assert "minutes lacks demos; give each of minutes.demos and minutes.train, or none" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        publish.main([f"checkpoint={checkpoint}", f"out={out}", "minutes.demos=-1", "minutes.train=52"])
+    assert "minutes.demos must be >= 0, got -1" in capsys.readouterr().err
 
 
 def test_weights_that_differ_from_their_record_are_refused(tmp_path, capsys):

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import math
 import sys
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator, TypeVar
@@ -126,6 +127,23 @@ def at_least(name: str, value: int | float | None, minimum: int | float) -> None
     is at least ``minimum``."""
     if value is not None and value < minimum:
         raise InputError(f"{name} must be >= {minimum}, got {value}")
+
+
+def phase_minutes(prefix: str, given: dict[str, float | None]) -> dict[str, float] | None:
+    """``given`` (phase -> minutes, None: not given) when every phase is given, each a finite number >= 0; None when
+    none is; :class:`InputError` naming ``<prefix>.<phase>`` otherwise (some given, or a bad number)."""
+    if all(m is None for m in given.values()):
+        return None
+    missing = [name for name, m in given.items() if m is None]
+    if missing:
+        names = [f"{prefix}.{name}" for name in given]
+        raise InputError(f"{prefix} lacks {', '.join(missing)}; give each of {', '.join(names[:-1])} and "
+                         f"{names[-1]}, or none")
+    for name, m in given.items():
+        at_least(f"{prefix}.{name}", m, 0)
+        if not math.isfinite(m):
+            raise InputError(f"{prefix}.{name}={m} is not a number of minutes")
+    return dict(given)
 
 
 def one_of(name: str, value: Any, allowed: Iterable[Any]) -> None:
