@@ -16,13 +16,17 @@ like.
      "change_of_task_means": {"factor_change": {setting: %}, "average_change": %},
      "paper": {"no_variations": {task: %}, "factor_change": {"sam2act" | "rvt2": {setting: %}},
                "average_change": {...}, "sam2act_these_tasks": {setting: %}},
+     "curves": {task: [[step, {metric: value}], ...]},
      "provenance": {"checkpoint", "weights", "code", "machine", "test_seeds"}}
 
 (``factor_change``: every setting but ``none`` in the results, ``all`` included, by our convention; ``null``: no
 task with a non-zero baseline), the ``.md`` beside it (the table, then per task our ``none`` beside the paper's "No
 Variations" and the random-pose baseline, then per setting our change beside the paper's SAM2Act and RVT-2) and
 the ``.png`` beside it (that comparison as bars). It refuses a result of a factor that does not apply to its task, a
-task and setting with no episodes, and settings evaluated from different checkpoints.
+task and setting with no episodes, and settings evaluated from different checkpoints. ``curves`` are the
+in-training open-loop metrics of every task on its held-out demos, as the published weights record them
+(``eval.publish``; {} for a trainer checkpoint); with them the ``.md`` gives each task's last point and
+``<out stem>_curves.png`` draws them.
 """
 from __future__ import annotations
 
@@ -170,6 +174,7 @@ def colosseum_result(reports: Mapping[str, dict], random: Mapping[str, float] | 
         "random_none": {t: random[t] for t in tasks if t in (random or {})},
         "change_of_task_means": {"factor_change": of_means, "average_change": _mean_over_paper_columns(of_means)},
         "paper": paper_block(tasks),
+        "curves": {t: (record or {}).get("curves", {})[t] for t in tasks if t in (record or {}).get("curves", {})},
         "provenance": {"checkpoint": checkpoint, "weights": weights,
                        "code": {"training": trained, "writing": writing,
                                 "commit_is_of": "training" if trained else "writing"},
@@ -221,11 +226,57 @@ def result_markdown(result: dict) -> str:
                  f"| {_pct(result['change_of_task_means']['average_change'])} | "
                  f"{_pct(paper.AVERAGE_CHANGE['sam2act'])} | {_pct(paper.AVERAGE_CHANGE['rvt2'])} | "
                  f"{_pct(_mean_over_paper_columns(these))} |")
+    if result["curves"]:
+        lines += ["", "In-training validation (open loop, on each task's held-out demos) at the last step: the fine "
+                  "branch's median position error, the share of keyframes within 2 cm, the gripper state's accuracy "
+                  "(the whole curves: the `_curves.png` beside this file).", "",
+                  "| task | step | median error, cm | within 2 cm | gripper |", "|---|---|---|---|---|"]
+        for task, points in result["curves"].items():
+            step, last = points[-1]
+            lines.append(f"| {task} | {step} | {_metric(last, 'fine_cm_median', 1)} | "
+                         f"{_metric(last, 'within_2cm', 100)} % | {_metric(last, 'gripper_acc', 100)} % |")
     minutes = result["minutes"]
     spent = ", ".join(f"{p} {'–' if minutes[p] is None else f'{minutes[p]:.0f}'} min" for p in MINUTES_PHASES)
     commit = result["commit"][:7] if result["commit"] else "–"
     lines += ["", f"Policy trained at commit {commit}; {spent}."]
     return "\n".join(lines) + "\n"
+
+
+def _metric(values: Mapping[str, float], name: str, scale: float) -> str:
+    value = values.get(name)
+    return "–" if value is None else f"{scale * value:.1f}"
+
+
+CURVE_PANELS = (("fine_cm_median", "median position error, cm", None), ("within_2cm", "keyframes within 2 cm", (0, 1.05)),
+                ("gripper_acc", "gripper state accuracy", (0, 1.05)))
+"""The panels of the learning-curve picture: (metric, axis label, y range)."""
+
+
+def plot_curves(curves: Mapping[str, list[list]], path: str | Path) -> None:
+    """The in-training open-loop metrics over the training steps, one panel per ``CURVE_PANELS`` metric and one
+    line per task."""
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from sam2act_ms.utils.io import write_bytes_atomic
+
+    fig, axes = plt.subplots(1, len(CURVE_PANELS), figsize=(5 * len(CURVE_PANELS), 3.8))
+    for ax, (metric, label, limits) in zip(axes, CURVE_PANELS):
+        for task, points in curves.items():
+            ax.plot([step for step, _ in points], [v.get(metric) for _, v in points], marker="o", markersize=3,
+                    label=task.removesuffix("-v1"))
+        ax.set(xlabel="training step", ylabel=label, ylim=limits)
+    axes[-1].legend(fontsize=7)
+    fig.suptitle("In-training validation on held-out demos (open loop), per task", fontsize=9)
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=90)
+    plt.close(fig)
+    write_bytes_atomic(path, buffer.getvalue())
 
 
 def plot_factor_change(result: dict, path: str | Path, clip: float = 120.0) -> None:
@@ -282,5 +333,7 @@ def write_result(root: str | Path, out: str | Path, random_root: str | Path | No
     write_json_atomic(out, result)
     write_bytes_atomic(out.with_suffix(".md"), result_markdown(result).encode())
     plot_factor_change(result, out.with_suffix(".png"))
+    if result["curves"]:
+        plot_curves(result["curves"], out.with_name(f"{out.stem}_curves.png"))
     return result
 

@@ -8,8 +8,10 @@ says where the weights came from.
 Writes ``<out>`` (the network's state dict: no optimizer, nothing that runs code when loaded) and ``<out stem>.json``
 (``sam2act_ms.models.published``: SAM2Act or SAM2Act+, its full config, the step, the training config, the
 commit it was trained with and the one it was published from, the demonstrator version of its demos, the sha256 of
-``<out>``, and ``"minutes": {"demos", "train"}`` when given: the wall minutes of the run that made them, so that a
-result measured later from the weights can still say what training them cost), both atomically. ``python -m eval checkpoint=<out>`` and ``python -m eval.offline checkpoint=<out>``
+``<out>``; ``"minutes": {"demos", "train"}`` when given: the wall minutes of the run that made them; ``"curves"``:
+``{task: [[step, {metric: value}], ...]}``, the in-training open-loop metrics of the checkpoint's run,
+``<run>/metrics.jsonl`` beside ``<run>/checkpoints/``, when it has them; so that a result measured later from the
+weights can still say what training them cost and how each task learned), both atomically. ``python -m eval checkpoint=<out>`` and ``python -m eval.offline checkpoint=<out>``
 evaluate the file directly.
 """
 from __future__ import annotations
@@ -61,17 +63,32 @@ def publish(checkpoint: str | Path, out: str | Path, minutes: dict[str, float] |
     state = load_checkpoint(checkpoint)
     if "optimizer" not in state:
         raise InputError(f"{checkpoint} is already published weights; publish the trainer checkpoint they came from")
-    return publish_state(state, out, minutes)
+    return publish_state(state, out, minutes, training_curves(checkpoint, state.get("data", {}).get("tasks") or []))
 
 
-def publish_state(state: dict, out: str | Path, minutes: dict[str, float] | None = None) -> dict:
-    """``publish`` of a checkpoint record already loaded (``load_checkpoint``)."""
+def training_curves(checkpoint: str | Path, tasks: list[str]) -> dict[str, list[list]]:
+    """{task: [[step, {metric: value}], ...]}: the in-training open-loop metrics (``eval/<task>/...``) of the run
+    that wrote ``checkpoint`` (``<run>/checkpoints/<file>``: ``<run>/metrics.jsonl``), the tasks without any left
+    out ({} for a run without validation demos)."""
+    from eval.memorybench_rows import learning_curve
+
+    metrics = Path(checkpoint).parent.parent / "metrics.jsonl"
+    curves = {task: learning_curve(metrics, task) for task in tasks}
+    return {task: points for task, points in curves.items() if points}
+
+
+def publish_state(state: dict, out: str | Path, minutes: dict[str, float] | None = None,
+                  curves: dict[str, list[list]] | None = None) -> dict:
+    """``publish`` of a checkpoint record already loaded (``load_checkpoint``), with the ``minutes`` and
+    ``curves`` to record (none: not recorded)."""
     from sam2act_ms.models.published import write_published
 
     provenance = {"code": {"training": state.get("code"), "publishing": code_state()},
                   "demonstrator_versions": state.get("data", {}).get("demonstrator_versions")}
     if minutes is not None:
         provenance["minutes"] = minutes
+    if curves:
+        provenance["curves"] = curves
     return write_published(state, out, provenance)
 
 

@@ -63,7 +63,7 @@ def test_the_result_has_the_schema_and_the_documented_averaging(tmp_path, capsys
     assert {"tasks", "success", "episodes", "factor_change", "overall_change", "none_mean", "commit",
             "minutes"} <= set(result)
     assert set(result) - {"tasks", "success", "episodes", "factor_change", "overall_change", "none_mean", "commit",
-                          "minutes"} == {"random_none", "change_of_task_means", "paper", "provenance"}
+                          "minutes"} == {"random_none", "change_of_task_means", "paper", "curves", "provenance"}
     tasks = ["BasketballInHoop-v1", "CloseBox-v1", "OpenDrawer-v1"]
     assert result["tasks"] == tasks, "the suite's order"
     assert result["success"]["BasketballInHoop-v1"] == {"none": 0.5, "ro_color": 1.0, "light_color": 0.25,
@@ -77,6 +77,7 @@ def test_the_result_has_the_schema_and_the_documented_averaging(tmp_path, capsys
     assert result["commit"] == "a" * 40 and result["provenance"]["code"]["commit_is_of"] == "writing"
     assert result["minutes"] == {"demos": 1.5, "train": 20.0, "eval": 33.2}
     assert result["random_none"] == {t: 0.0 for t in tasks}
+    assert result["curves"] == {}, "a checkpoint without published weights has no recorded curves"
     light = result["change_of_task_means"]["factor_change"]["light_color"]
     assert light == pytest.approx(100 * ((0.6 + 0.25 + 0.2) / 3 - 1.3 / 3) / (1.3 / 3), abs=0.01), "the paper's way"
     assert result["paper"]["no_variations"] == {"BasketballInHoop-v1": 100.0, "CloseBox-v1": 89.3,
@@ -92,6 +93,25 @@ def test_the_result_has_the_schema_and_the_documented_averaging(tmp_path, capsys
     assert "| ro_color |" in capsys.readouterr().out
     assert sorted(p.name for p in written.parent.iterdir()) == ["colosseum_cpu.json", "colosseum_cpu.md",
                                                                "colosseum_cpu.png"], "no temporary file left"
+
+
+def test_the_learning_curves_the_weights_record_go_into_the_result_its_table_and_a_picture(tmp_path):
+    weights = tmp_path / "weights" / "sam2act.safetensors"
+    weights.parent.mkdir()
+    curve = [[1000, {"fine_cm_median": 6.0, "within_2cm": 0.1, "gripper_acc": 0.8}],
+             [2000, {"fine_cm_median": 1.52, "within_2cm": 0.625, "gripper_acc": 0.9}]]
+    weights.with_suffix(".json").write_text(json.dumps({
+        "sha256": "f" * 64, "step": 2000, "code": {"training": {"commit": "c" * 40, "dirty": False}},
+        "curves": {"OpenDrawer-v1": curve, "CloseBox-v1": curve[:1], "Elsewhere-v1": curve}}))
+    root = write_eval(tmp_path / "eval", RATES, checkpoint={**CHECKPOINT, "path": str(weights)})
+    written = tmp_path / "colosseum_cpu.json"
+    result = write_result(root, written)
+    assert result["curves"] == {"CloseBox-v1": curve[:1], "OpenDrawer-v1": curve}, "the result's tasks, suite order"
+    assert result["commit"] == "c" * 40, "the training's"
+    md = written.with_suffix(".md").read_text()
+    assert "| OpenDrawer-v1 | 2000 | 1.5 | 62.5 % | 90.0 % |" in md and "| CloseBox-v1 | 1000 | 6.0 | 10.0 % |" in md
+    picture = cv2.imread(str(tmp_path / "colosseum_cpu_curves.png"))
+    assert picture is not None and min(picture.shape[:2]) > 100
 
 
 def test_the_writer_refuses_a_factor_that_does_not_apply_and_names_it(tmp_path, capsys):

@@ -78,7 +78,7 @@ def test_published_weights_act_exactly_like_their_checkpoint(tmp_path, network, 
     assert record["training_config"] == {"run": {"steps": 7}} and record["saved_at"] == 1234.5
     assert record["code"]["training"] == CODE and set(record["code"]["publishing"]) == {"commit", "dirty"}
     assert record["demonstrator_versions"] == {"ReopenDrawer-v1": ["a1b2c3d4e5f60718"]}
-    assert "minutes" not in record, "none given"
+    assert "minutes" not in record and "curves" not in record, "none given, no metrics beside the checkpoint"
     assert not list(out.parent.glob(".*.tmp"))  # written atomically: no temporary file left
 
     loaded, info = load_policy(out)
@@ -90,11 +90,19 @@ def test_published_weights_act_exactly_like_their_checkpoint(tmp_path, network, 
         assert all(torch.equal(x, y) for x, y in zip(a, b, strict=True))
 
 
-def test_the_minutes_that_made_the_weights_are_recorded_both_or_none(tmp_path, capsys):
-    checkpoint, out = tmp_path / "last.pt", tmp_path / "w.safetensors"
+def test_the_minutes_and_the_learning_curve_that_made_the_weights_are_recorded(tmp_path, capsys):
+    run = tmp_path / "stage1"
+    checkpoint, out = run / "checkpoints" / "last.pt", tmp_path / "w.safetensors"
+    checkpoint.parent.mkdir(parents=True)
     write_checkpoint(checkpoint, "SAM2Act")
+    (run / "metrics.jsonl").write_text("\n".join(json.dumps(r) for r in (
+        {"step": 5, "train/loss": 3.0}, {"step": 10, "eval/ReopenDrawer-v1/fine_cm_median": 4.5, "eval/Other-v1/x": 1},
+        {"step": 20, "eval/ReopenDrawer-v1/fine_cm_median": 2.25})) + "\n")
     assert publish.main([f"checkpoint={checkpoint}", f"out={out}", "minutes.demos=9.5", "minutes.train=52"]) == 0
-    assert json.loads(record_path(out).read_text())["minutes"] == {"demos": 9.5, "train": 52.0}
+    record = json.loads(record_path(out).read_text())
+    assert record["minutes"] == {"demos": 9.5, "train": 52.0}
+    assert record["curves"] == {"ReopenDrawer-v1": [[10, {"fine_cm_median": 4.5}], [20, {"fine_cm_median": 2.25}]]}, \
+        "the checkpoint's tasks only, from its run's metrics"
     capsys.readouterr()
     with pytest.raises(SystemExit):
         publish.main([f"checkpoint={checkpoint}", f"out={out}", "minutes.train=52"])
