@@ -6,7 +6,7 @@
                              [random=runs/colosseum/random] [minutes.demos=12 minutes.train=80 minutes.eval=600]
     python -m eval.colosseum plan=true tasks=OpenDrawer-v1,CloseBox-v1 [settings=none,light_color,all]
     python -m eval.colosseum reusable=results/weights/colosseum/sam2act.safetensors tasks=... steps=N
-                             train_episodes=N
+                             train_episodes=N augment_yaw_deg=0
 
 The Colosseum suite (``tasks.COLOSSEUM_TASKS``): evaluate a checkpoint trained on the unperturbed suite under each
 setting (``python -m eval checkpoint=C tasks=<suite> perturbation=F out=runs/eval/colosseum``, once per setting in
@@ -21,8 +21,8 @@ random-pose baseline's.
 
 ``plan=true`` prints the evaluations ``scripts/colosseum.sh`` runs: one line per setting, ``<setting> <task> ...``,
 the tasks it applies to. ``reusable=WEIGHTS`` answers (exit status 0 or 1, and why on stdout) whether published
-weights were trained on ``tasks`` for ``steps`` on ``train_episodes`` demos per task by the code checked out now
-(the same git commit, neither work tree differing from it).
+weights were trained on ``tasks`` for ``steps`` on ``train_episodes`` demos per task with the augmentation's yaw
+range ``augment_yaw_deg``, by model and trainer code that is today's (``eval.colosseum_plan.reusable_weights``).
 """
 from __future__ import annotations
 
@@ -63,6 +63,7 @@ class ColosseumConfig:
     tasks: list[str] | None = setting(None, help="with plan or reusable: tasks of The Colosseum suite")
     steps: int | None = setting(None, help="with reusable: training steps")
     train_episodes: int | None = setting(None, help="with reusable: training demos per task")
+    augment_yaw_deg: float | None = setting(None, help="with reusable: the augmentation's yaw range, degrees")
 
     def check(self) -> None:
         """Which mode the settings ask for, and that it has what it needs; InputError otherwise."""
@@ -86,12 +87,14 @@ class ColosseumConfig:
         if self.tasks is not None:
             check_suite_tasks(self.tasks)
         if self.reusable:
-            for name in ("steps", "train_episodes"):
+            for name in ("steps", "train_episodes", "augment_yaw_deg"):
                 if getattr(self, name) is None:
                     raise InputError(f"reusable needs {name}=...")
-                at_least(name, getattr(self, name), 1)
-        elif self.steps is not None or self.train_episodes is not None:
-            raise InputError("steps and train_episodes go with reusable=...")
+            at_least("steps", self.steps, 1)
+            at_least("train_episodes", self.train_episodes, 1)
+            at_least("augment_yaw_deg", self.augment_yaw_deg, 0)
+        elif self.steps is not None or self.train_episodes is not None or self.augment_yaw_deg is not None:
+            raise InputError("steps, train_episodes and augment_yaw_deg go with reusable=...")
         if self.out is not None:
             if not Path(self.results).is_dir():
                 raise InputError(f"out needs results to be an eval out folder, got results={self.results!r}")
@@ -117,7 +120,8 @@ def main(argv: list[str] | None = None) -> int:
         if config.reusable:
             from eval.colosseum_plan import reusable_weights
 
-            why = reusable_weights(config.reusable, config.tasks, config.steps, config.train_episodes)
+            why = reusable_weights(config.reusable, config.tasks, config.steps, config.train_episodes,
+                                   config.augment_yaw_deg)
             print(f"{config.reusable}: " + ("trained on these tasks and sizes by the current code" if why is None
                                             else f"not reusable: {why}"))
             return 0 if why is None else 1

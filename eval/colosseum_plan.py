@@ -46,9 +46,10 @@ def evaluation_plan(tasks: list[str], settings: list[str] | None = None) -> list
     return plan
 
 
-def reusable_weights(weights: str | Path, tasks: list[str], steps: int, train_episodes: int) -> str | None:
+def reusable_weights(weights: str | Path, tasks: list[str], steps: int, train_episodes: int,
+                     augment_yaw_deg: float) -> str | None:
     """None when the published ``weights`` are a stage-1 policy trained on ``tasks`` (in that order) for ``steps``
-    steps on ``train_episodes`` demos per task, by code that trains what today's code would, on demos of today's
+    steps on ``train_episodes`` demos per task with the augmentation's yaw range ``augment_yaw_deg``, by code that trains what today's code would, on demos of today's
     demonstrators; else why not.
 
     "Code that trains what today's would": the training's commit was recorded clean, and the model and trainer
@@ -67,10 +68,11 @@ def reusable_weights(weights: str | Path, tasks: list[str], steps: int, train_ep
     except InputError as e:
         return str(e)
     config = record.get("training_config") or {}
-    data, run = config.get("data") or {}, config.get("run") or {}
+    data, run, augment = config.get("data") or {}, config.get("run") or {}, config.get("augment") or {}
     wanted = {"stage": ("stage1", record.get("stage")), "data.tasks": (list(tasks), list(data.get("tasks") or [])),
               "run.steps": (steps, run.get("steps")),
-              "data.episodes_per_task": (train_episodes, data.get("episodes_per_task"))}
+              "data.episodes_per_task": (train_episodes, data.get("episodes_per_task")),
+              "augment.yaw_range_deg": (float(augment_yaw_deg), augment.get("yaw_range_deg"))}
     for key, (want, got) in wanted.items():
         if want != got:
             return f"{path} has {key}={got!r}, not {want!r}"

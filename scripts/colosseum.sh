@@ -24,6 +24,10 @@ VAL_EPISODES=${COLOSSEUM_VAL_EPISODES:-3}          # per task, the in-training o
 EPISODES=${COLOSSEUM_EPISODES:-10}                 # test episodes per task and setting (the test seeds, sam2act_ms/data/seeds.py)
 RANDOM_EPISODES=${COLOSSEUM_RANDOM_EPISODES:-$EPISODES}  # the random-pose baseline's, per task, under none
 STEPS=${COLOSSEUM_STEPS:-6000}
+# The SE(3) augmentation's yaw range (degrees; configs/train/stage1_cpu.yaml has RVT-2's 45). 0 by default: with
+# +-45 deg the policy read the gripper's yaw off the rotated views and missed it by up to 40 deg in closed loop on the
+# tasks whose demos hold one yaw throughout (PlaceWineAtRackLocation 0/10, MeatOnGrill 5/10; docs/results.md).
+AUGMENT_YAW_DEG=${COLOSSEUM_AUGMENT_YAW_DEG:-0}
 EVAL_EVERY=${COLOSSEUM_EVAL_EVERY:-1000}
 WORKERS=${COLOSSEUM_WORKERS:-1}                    # processes of tasks.generate and of python -m eval (workers)
 MAX_KEYFRAMES=${COLOSSEUM_MAX_KEYFRAMES:-25}       # policy steps before an episode fails (RVT-2 / SAM2Act: 25)
@@ -61,7 +65,7 @@ phases_init "$OUT/phase_seconds" demos train eval
 REUSE=0
 if [ "$RETRAIN" != 1 ] && [ -f "$WEIGHTS" ]; then
     if $PY -m eval.colosseum reusable="$WEIGHTS" tasks="$TASK_LIST" steps="$STEPS" \
-            train_episodes="$TRAIN_EPISODES"; then
+            train_episodes="$TRAIN_EPISODES" augment_yaw_deg="$AUGMENT_YAW_DEG"; then
         REUSE=1
         say "evaluating the published $WEIGHTS: no demos, no training (COLOSSEUM_RETRAIN=1 trains anew)"
     fi
@@ -84,6 +88,7 @@ if [ "$REUSE" = 0 ]; then
     "${STAGE1[@]}" --config "$CONFIG" data.tasks="[$TASK_LIST]" data.demos="$DATA/train" \
         data.replay="$DATA/replay" data.episodes_per_task="$TRAIN_EPISODES" data.task_uniform=true \
         data.eval_demos="$DATA/val" run.eval_every="$EVAL_EVERY" run.dir="$OUT/stage1" run.steps="$STEPS" \
+        augment.yaw_range_deg="$AUGMENT_YAW_DEG" \
         ${TRAIN_ARGS[@]+"${TRAIN_ARGS[@]}"}
     phase_end train
     CKPT=$OUT/stage1/checkpoints/last.pt

@@ -166,9 +166,14 @@ def test_colosseum_bad_input(tmp_path, capsys):
           "settings: unknown setting(s) ['fog']")
     fails(main, ["reusable=w.safetensors", "tasks=OpenDrawer-v1", "steps=10"], capsys, prog,
           "reusable needs train_episodes=...")
-    fails(main, ["reusable=w.safetensors", "tasks=OpenDrawer-v1", "steps=0", "train_episodes=5"], capsys, prog,
-          "steps must be >= 1, got 0")
-    fails(main, ["plan=true", "tasks=OpenDrawer-v1", "steps=10"], capsys, prog, "steps and train_episodes go with")
+    fails(main, ["reusable=w.safetensors", "tasks=OpenDrawer-v1", "steps=10", "train_episodes=5"], capsys, prog,
+          "reusable needs augment_yaw_deg=...")
+    fails(main, ["reusable=w.safetensors", "tasks=OpenDrawer-v1", "steps=0", "train_episodes=5",
+                 "augment_yaw_deg=0"], capsys, prog, "steps must be >= 1, got 0")
+    fails(main, ["reusable=w.safetensors", "tasks=OpenDrawer-v1", "steps=10", "train_episodes=5",
+                 "augment_yaw_deg=-45"], capsys, prog, "augment_yaw_deg must be >= 0, got -45")
+    fails(main, ["plan=true", "tasks=OpenDrawer-v1", "steps=10"], capsys, prog,
+          "steps, train_episodes and augment_yaw_deg go with")
 
 
 def test_offline_memorybench_and_publish_bad_values(tmp_path, junk, capsys):

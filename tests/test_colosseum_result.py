@@ -172,32 +172,34 @@ def test_published_weights_are_reused_only_for_the_same_tasks_sizes_training_cod
     tasks = ["OpenDrawer-v1", "CloseBox-v1"]
     weights = tmp_path / "sam2act.safetensors"
     state = {"format_version": 1, "model": {"w": torch.zeros(2)}, "stage": "stage1", "step": 50, "model_config": {},
-             "config": {"data": {"tasks": tasks, "episodes_per_task": 20}, "run": {"steps": 50}}}
+             "config": {"data": {"tasks": tasks, "episodes_per_task": 20}, "run": {"steps": 50},
+                        "augment": {"yaw_range_deg": 0.0}}}
     trained_by = {"commit": "a" * 40, "dirty": False}
     write_published(state, weights, {"code": {"training": trained_by},
                                      "demonstrator_versions": {t: [f"v-{t}"] for t in tasks}})
     changes: dict[str, list[str] | None] = {}  # first path of a CODE_PARTS part -> what changed_code answers
     monkeypatch.setattr(provenance, "changed_code", lambda commit, paths: changes.get(paths[0], []))
     monkeypatch.setattr(version, "demonstrator_version", lambda task, perturbed=False: f"v-{task}")
-    assert reusable_weights(weights, tasks, 50, 20) is None, "a later commit that changed neither model nor trainer"
-    assert "data.tasks" in reusable_weights(weights, tasks[::-1], 50, 20)
-    assert "run.steps=50, not 60" in reusable_weights(weights, tasks, 60, 20)
-    assert "data.episodes_per_task" in reusable_weights(weights, tasks, 50, 10)
-    assert "does not exist" in reusable_weights(tmp_path / "none.safetensors", tasks, 50, 20)
+    assert reusable_weights(weights, tasks, 50, 20, 0) is None, "a later commit that changed neither model nor trainer"
+    assert "data.tasks" in reusable_weights(weights, tasks[::-1], 50, 20, 0)
+    assert "run.steps=50, not 60" in reusable_weights(weights, tasks, 60, 20, 0)
+    assert "data.episodes_per_task" in reusable_weights(weights, tasks, 50, 10, 0)
+    assert "augment.yaw_range_deg=0.0, not 45.0" in reusable_weights(weights, tasks, 50, 20, 45)
+    assert "does not exist" in reusable_weights(tmp_path / "none.safetensors", tasks, 50, 20, 0)
     changes["trainer"] = ["trainer/stage1.py"]
-    assert "commit aaaaaaa; its trainer code changed since: trainer/stage1.py" in reusable_weights(weights, tasks, 50, 20)
+    assert "commit aaaaaaa; its trainer code changed since: trainer/stage1.py" in reusable_weights(weights, tasks, 50, 20, 0)
     changes["trainer"], changes["sam2act_ms/models"] = [], None
-    assert "not in this clone's history" in reusable_weights(weights, tasks, 50, 20)
+    assert "not in this clone's history" in reusable_weights(weights, tasks, 50, 20, 0)
     changes.clear()
     monkeypatch.setattr(version, "demonstrator_version", lambda task, perturbed=False: "v-new")
     assert "OpenDrawer-v1 demos of demonstrator version ['v-OpenDrawer-v1'], not today's v-new" in \
-        reusable_weights(weights, tasks, 50, 20)
+        reusable_weights(weights, tasks, 50, 20, 0)
     monkeypatch.setattr(version, "demonstrator_version", lambda task, perturbed=False: f"v-{task}")
     write_published(state, weights, {"code": {"training": {**trained_by, "dirty": True}},
                                      "demonstrator_versions": {t: [f"v-{t}"] for t in tasks}})
-    assert "differed from commit aaaaaaa" in reusable_weights(weights, tasks, 50, 20)
+    assert "differed from commit aaaaaaa" in reusable_weights(weights, tasks, 50, 20, 0)
     write_published(state, weights, {"code": {"training": None}})
-    assert "does not record the code" in reusable_weights(weights, tasks, 50, 20)
+    assert "does not record the code" in reusable_weights(weights, tasks, 50, 20, 0)
 
 
 def test_the_paper_numbers_are_the_tex_tables_and_their_arithmetic():
