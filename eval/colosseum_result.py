@@ -255,14 +255,12 @@ CURVE_PANELS = (("fine_cm_median", "median position error, cm", None), ("within_
 def plot_curves(curves: Mapping[str, list[list]], path: str | Path) -> None:
     """The in-training open-loop metrics over the training steps, one panel per ``CURVE_PANELS`` metric and one
     line per task."""
-    import io
-
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from sam2act_ms.utils.io import write_bytes_atomic
+    from sam2act_ms.utils.io import write_figure_png
 
     fig, axes = plt.subplots(1, len(CURVE_PANELS), figsize=(5 * len(CURVE_PANELS), 3.8))
     for ax, (metric, label, limits) in zip(axes, CURVE_PANELS):
@@ -272,24 +270,18 @@ def plot_curves(curves: Mapping[str, list[list]], path: str | Path) -> None:
         ax.set(xlabel="training step", ylabel=label, ylim=limits)
     axes[-1].legend(fontsize=7)
     fig.suptitle("In-training validation on held-out demos (open loop), per task", fontsize=9)
-    fig.tight_layout()
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=90)
-    plt.close(fig)
-    write_bytes_atomic(path, buffer.getvalue())
+    write_figure_png(fig, path, dpi=90)
 
 
 def plot_factor_change(result: dict, path: str | Path, clip: float = 120.0) -> None:
     """The paper's per-factor comparison as bars: per setting (the factors, then ``all``), ours both ways, the
     paper's SAM2Act and RVT-2; bars beyond +-``clip`` % are cut there and labelled with their value."""
-    import io
-
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from sam2act_ms.utils.io import write_bytes_atomic
+    from sam2act_ms.utils.io import write_figure_png
 
     settings = list(result["factor_change"])
     series = [("ours (mean of per-task changes)", result["factor_change"], "#1f77b4"),
@@ -313,11 +305,7 @@ def plot_factor_change(result: dict, path: str | Path, clip: float = 120.0) -> N
     ax.set_title(f"The Colosseum: change against no perturbation ({len(result['tasks'])} tasks; the paper: 20)",
                  fontsize=9)
     ax.legend(fontsize=7, ncol=len(series), loc="upper center", bbox_to_anchor=(0.5, -0.16), frameon=False)
-    fig.tight_layout()
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=110)
-    plt.close(fig)
-    write_bytes_atomic(path, buffer.getvalue())
+    write_figure_png(fig, path, dpi=110)
 
 
 def write_result(root: str | Path, out: str | Path, random_root: str | Path | None = None,

@@ -13,13 +13,12 @@ publishes: the factor evaluation then measured other weights than the row.
 """
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 from eval.memorybench_report import NAMES
 from eval.memorybench_rows import POLICIES, closed_loop_row, read_evaluation
 from sam2act_ms.utils.cli import InputError
-from sam2act_ms.utils.io import write_bytes_atomic
+from sam2act_ms.utils.io import write_figure_png
 from tasks.perturbations.factors import ALL, FACTORS
 
 FACTOR_SETTINGS = (*FACTORS, ALL)
@@ -145,11 +144,7 @@ def plot_factors(block: dict, table: dict, path: Path) -> None:
     ax.set_xticks(range(len(columns)), [f"{t.removesuffix('-v1')}\n{NAMES[p]}" for t, p in columns], fontsize=8)
     ax.set_yticks(range(len(settings)), settings, fontsize=8)
     ax.set_title("MemoryBench success % under each Colosseum factor", fontsize=10)
-    fig.tight_layout()
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=90)
-    plt.close(fig)
-    write_bytes_atomic(path, buffer.getvalue())
+    write_figure_png(fig, path, dpi=90)
 
 
 def evaluations_to_run(table_path: str | Path, episodes: int, tasks: list[str], policies: list[str],

@@ -2,12 +2,11 @@
 learning curves of its rows as a picture."""
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 from eval.memorybench_rows import BASELINE, POLICIES
 from sam2act_ms.utils.cli import InputError, check_input_file
-from sam2act_ms.utils.io import write_bytes_atomic
+from sam2act_ms.utils.io import write_figure_png
 from sam2act_ms.utils.provenance import short_commit
 
 NAMES = {"sam2act": "SAM2Act", "sam2act_plus": "SAM2Act+", BASELINE: "random pose"}
@@ -97,9 +96,5 @@ def plot_curves(curves: dict, path: Path) -> None:
         axes[row, 0].set(title=f"{task}: median position error", xlabel="training step", ylabel="cm")
         axes[row, 1].set(title=f"{task}: memory decision", xlabel="training step", ylabel="accuracy", ylim=(0, 1.05))
         axes[row, 1].legend(fontsize=8)
-    fig.tight_layout()
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=90)
-    plt.close(fig)
-    write_bytes_atomic(path, buffer.getvalue())
+    write_figure_png(fig, path, dpi=90)
 

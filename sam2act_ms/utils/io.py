@@ -71,3 +71,16 @@ def require_format_version(record: Any, expected: int, where: str | Path, remake
     found = record.get("format_version") if isinstance(record, dict) else None
     if found != expected:
         raise InputError(f"{where} is of format_version {found!r}; this code reads {expected}: {remake}")
+
+
+def write_figure_png(fig: Any, path: str | Path, dpi: int) -> None:
+    """Lay out the matplotlib figure ``fig``, write it to ``path`` as a PNG at ``dpi``, atomically, and close it."""
+    import io
+
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=dpi)
+    plt.close(fig)
+    write_bytes_atomic(path, buffer.getvalue())
