@@ -238,7 +238,9 @@ def result_markdown(result: dict) -> str:
     minutes = result["minutes"]
     spent = ", ".join(f"{p} {'–' if minutes[p] is None else f'{minutes[p]:.0f}'} min" for p in MINUTES_PHASES)
     commit = result["commit"][:7] if result["commit"] else "–"
-    lines += ["", f"Policy trained at commit {commit}; {spent}."]
+    training = ((result.get("provenance") or {}).get("code") or {}).get("training") or {}
+    tree = " (the training tree had uncommitted or untracked files)" if training.get("dirty") else ""
+    lines += ["", f"Policy trained at commit {commit}{tree}; {spent}."]
     return "\n".join(lines) + "\n"
 
 

@@ -36,6 +36,9 @@ CONFIG=${COLOSSEUM_CONFIG:-configs/train/stage1_cpu.yaml}
 read -r -a TRAIN_ARGS <<< "${COLOSSEUM_TRAIN_ARGS:-}"  # more trainer overrides, e.g. model.encoder.checkpoint=...
 TRAIN_PROCS=${COLOSSEUM_TRAIN_PROCS:-1}            # > 1: torchrun processes (one per GPU at paper scale)
 RETRAIN=${COLOSSEUM_RETRAIN:-0}                    # 1: train even when the published weights match the code
+# 1: evaluate $WEIGHTS as they are (weights trained elsewhere, or whose record the reusable check refuses): no demos,
+# no training; the result still carries the weights' own record of the code that trained them.
+EVAL_ONLY=${COLOSSEUM_EVAL_ONLY:-0}
 DATA=${COLOSSEUM_DATA:-data/colosseum}
 OUT=${COLOSSEUM_OUT:-runs/colosseum}
 RESULT=${COLOSSEUM_RESULT:-results/colosseum_cpu.json}  # writes it and the .md and .png beside it
@@ -63,7 +66,15 @@ source scripts/lib/phases.sh
 phases_init "$OUT/phase_seconds" demos train eval
 
 REUSE=0
-if [ "$RETRAIN" != 1 ] && [ -f "$WEIGHTS" ]; then
+if [ "$EVAL_ONLY" = 1 ]; then
+    if [ "$RETRAIN" = 1 ] || [ ! -f "$WEIGHTS" ]; then
+        echo "scripts/colosseum.sh: COLOSSEUM_EVAL_ONLY=1 evaluates COLOSSEUM_WEIGHTS='$WEIGHTS' as they are: it needs" \
+             "that file and excludes COLOSSEUM_RETRAIN=1" >&2
+        exit 2
+    fi
+    REUSE=1
+    say "evaluating $WEIGHTS as they are (COLOSSEUM_EVAL_ONLY=1): no demos, no training"
+elif [ "$RETRAIN" != 1 ] && [ -f "$WEIGHTS" ]; then
     if $PY -m eval.colosseum reusable="$WEIGHTS" tasks="$TASK_LIST" steps="$STEPS" \
             train_episodes="$TRAIN_EPISODES" augment_yaw_deg="$AUGMENT_YAW_DEG"; then
         REUSE=1

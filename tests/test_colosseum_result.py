@@ -112,6 +112,13 @@ def test_the_learning_curves_the_weights_record_go_into_the_result_its_table_and
     assert "| OpenDrawer-v1 | 2000 | 1.5 | 62.5 % | 90.0 % |" in md and "| CloseBox-v1 | 1000 | 6.0 | 10.0 % |" in md
     picture = cv2.imread(str(tmp_path / "colosseum_cpu_curves.png"))
     assert picture is not None and min(picture.shape[:2]) > 100
+    assert "Policy trained at commit ccccccc;" in md, "a clean training tree says nothing more"
+    record = json.loads(weights.with_suffix(".json").read_text())
+    record["code"]["training"]["dirty"] = True
+    weights.with_suffix(".json").write_text(json.dumps(record))
+    write_result(root, written)
+    assert "Policy trained at commit ccccccc (the training tree had uncommitted or untracked files);" in \
+        written.with_suffix(".md").read_text()
 
 
 def test_the_writer_refuses_a_factor_that_does_not_apply_and_names_it(tmp_path, capsys):
@@ -237,3 +244,15 @@ def test_the_script_refuses_a_bad_task_name_before_any_work(tmp_path):
     assert "'NoSuchTask-v1' is not a task of The Colosseum suite" in done.stderr
     assert "COLOSSEUM_TASKS='OpenDrawer-v1 NoSuchTask-v1'" in done.stderr
     assert list(tmp_path.iterdir()) == [], "nothing generated, trained or written"
+
+
+def test_the_script_evaluates_only_weights_that_exist(tmp_path):
+    weights = tmp_path / "weights" / "sam2act.safetensors"
+    env = {**os.environ, "PY": sys.executable, "COLOSSEUM_TASKS": "OpenDrawer-v1", "COLOSSEUM_EVAL_ONLY": "1",
+           "COLOSSEUM_DATA": str(tmp_path / "data"), "COLOSSEUM_OUT": str(tmp_path / "runs"),
+           "COLOSSEUM_RESULT": str(tmp_path / "results" / "colosseum_cpu.json"), "COLOSSEUM_WEIGHTS": str(weights)}
+    done = subprocess.run(["bash", str(REPO / "scripts" / "colosseum.sh")], env=env, capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 2, done.stderr
+    assert f"COLOSSEUM_WEIGHTS='{weights}'" in done.stderr and "needs that file" in done.stderr
+    assert not (tmp_path / "data").exists() and not (tmp_path / "results").exists(), "no demos, nothing written"
