@@ -25,7 +25,7 @@ COMMANDS = (
     "tasks.colosseum.gallery", "tasks.colosseum.measure", "tasks.perturbations.report",
     "eval", "eval.colosseum", "eval.memorybench", "eval.offline", "eval.publish",
     "benchmarks.env_steps", "benchmarks.memory", "benchmarks.models", "benchmarks.renderer",
-    "benchmarks.variation_signature", "benchmarks.cli_help",
+    "benchmarks.variation_signature", "benchmarks.eval_workers", "benchmarks.cli_help",
     "scripts/make_training_pictures.py", "scripts/make_virtual_views.py",
 )
 """Every command line of the project: ``python -m <module>``, or ``python <path>`` for a script."""

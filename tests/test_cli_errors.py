@@ -299,7 +299,7 @@ def script_main(path: str):
 
 
 def test_benchmarks_bad_input(tmp_path, junk, capsys):
-    from benchmarks import env_steps, memory, models, renderer, variation_signature
+    from benchmarks import env_steps, eval_workers, memory, models, renderer, variation_signature
 
     fails(env_steps.main, ["steps=0"], capsys, "benchmarks.env_steps", "steps must be >= 1, got 0")
     fails(env_steps.main, ["image_size=0"], capsys, "benchmarks.env_steps", "image_size must be >= 1, got 0")
@@ -322,6 +322,10 @@ def test_benchmarks_bad_input(tmp_path, junk, capsys):
     fails(variation_signature.main, [f"checkpoint={tmp_path / 'missing.pt'}"], capsys, prog, "missing.pt",
           "no such file")
     fails(variation_signature.main, [f"checkpoint={junk}"], capsys, prog, "is not a complete checkpoint archive")
+    prog = "benchmarks.eval_workers"
+    fails(eval_workers.main, ["workers=[1,0]"], capsys, prog, "workers must be >= 1, got 0")
+    fails(eval_workers.main, ["workers=[]"], capsys, prog, "workers is empty")
+    fails(eval_workers.main, [f"checkpoint={tmp_path / 'missing.pt'}"], capsys, prog, "missing.pt", "no such file")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["random.pt"]
 
 
