@@ -4,6 +4,7 @@
     python -m eval.colosseum results=runs/eval/sam2act_plus   # the <setting>/results.json that `python -m eval` wrote
     python -m eval.colosseum results=runs/colosseum/eval out=results/colosseum_cpu.json
                              [random=runs/colosseum/random] [minutes.demos=12 minutes.train=80 minutes.eval=600]
+                             [readme=README.md]
     python -m eval.colosseum plan=true tasks=OpenDrawer-v1,CloseBox-v1 [settings=none,light_color,all]
     python -m eval.colosseum reusable=results/weights/colosseum/sam2act.safetensors tasks=... steps=N
                              train_episodes=N augment_yaw_deg=0
@@ -17,7 +18,8 @@ not a silent cell.
 
 ``out=FILE.json`` writes the published result (``eval.colosseum_result``) from an eval out folder: FILE.json and
 FILE.md and FILE.png beside it, each atomically, ours beside the paper's numbers (both ways of averaging) and the
-random-pose baseline's.
+random-pose baseline's. ``readme=PATH`` also puts the result's short table (``readme_table``) between the lines
+``<!-- colosseum-table:start -->`` and ``<!-- colosseum-table:end -->`` of that file.
 
 ``plan=true`` prints the evaluations ``scripts/colosseum.sh`` runs: one line per setting, ``<setting> <task> ...``,
 the tasks it applies to. ``reusable=WEIGHTS`` answers (exit status 0 or 1, and why on stdout) whether published
@@ -55,6 +57,8 @@ class ColosseumConfig:
     random: str | None = setting(None, help="with out: the random-pose baseline's eval out folder "
                                             "(<random>/none/results.json) (null: random_none is empty)")
     minutes: PhaseMinutes = setting(factory=PhaseMinutes, help="with out: the minutes each phase took")
+    readme: str | None = setting(None, help="with out: also write the short table between the colosseum-table "
+                                            "start and end marker lines of this file (e.g. README.md)")
     plan: bool = setting(False, help="print '<setting> <task> ...' per setting to evaluate for tasks")
     settings: list[str] | None = setting(None, help="with plan: only these settings (null: every setting that "
                                                     "applies)")
@@ -74,10 +78,10 @@ class ColosseumConfig:
         if len(modes) != 1:
             raise InputError(f"give one of results=..., plan=true or reusable=...; got {', '.join(modes) or 'none'}")
         given_minutes = self.phase_minutes() is not None
-        if self.results is None and (self.out or self.random or given_minutes):
-            raise InputError("out, random and minutes go with results=..., an eval out folder")
-        if self.out is None and (self.random or given_minutes):
-            raise InputError("random and minutes go with out=...")
+        if self.results is None and (self.out or self.random or given_minutes or self.readme):
+            raise InputError("out, random, minutes and readme go with results=..., an eval out folder")
+        if self.out is None and (self.random or given_minutes or self.readme):
+            raise InputError("random, minutes and readme go with out=...")
         if self.settings is not None and not self.plan:
             raise InputError("settings goes with plan=true")
         if self.results is not None and self.tasks is not None:
@@ -101,6 +105,11 @@ class ColosseumConfig:
             if Path(self.out).suffix != ".json":
                 raise InputError(f"out={self.out!r}: the result is a .json file (its .md and .png go beside it)")
             check_output_file(self.out, "out")
+        if self.readme is not None:
+            from eval.colosseum_result import README_MARKERS
+            from eval.memorybench_report import readme_with_table
+
+            readme_with_table(Path(self.readme), "", README_MARKERS)  # the markers are checked before any work
 
     def phase_minutes(self) -> dict[str, float] | None:
         """``{"demos": m, "train": m, "eval": m}``, or None when no phase's minutes are given; InputError when only
@@ -126,9 +135,14 @@ def main(argv: list[str] | None = None) -> int:
                                             else f"not reusable: {why}"))
             return 0 if why is None else 1
         if config.out is not None:
-            from eval.colosseum_result import result_markdown, write_result
+            from eval.colosseum_result import README_MARKERS, readme_table, result_markdown, write_result
+            from eval.memorybench_report import readme_with_table
+            from sam2act_ms.utils.io import write_bytes_atomic
 
             result = write_result(config.results, config.out, config.random, config.phase_minutes())
+            if config.readme is not None:
+                text = readme_with_table(Path(config.readme), readme_table(result), README_MARKERS)
+                write_bytes_atomic(config.readme, text.encode())
             print(result_markdown(result))
             return 0
         from eval.colosseum_table import check_applicable, colosseum_table, markdown, read_results, suite_order

@@ -244,6 +244,46 @@ def result_markdown(result: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+README_MARKERS = ("<!-- colosseum-table:start -->", "<!-- colosseum-table:end -->")
+
+
+def readme_table(result: dict) -> str:
+    """The README's short form of the result: per task our unperturbed success beside the paper's "No Variations",
+    the mean and the worst of its factors, ``all`` and the random-pose baseline (success %), then the average
+    change over the paper's 13 columns beside the paper's SAM2Act and RVT-2. ``python -m eval.colosseum readme=``
+    writes it between ``README_MARKERS``."""
+    from tasks.perturbations.factors import ALL, NONE
+
+    lines = ["| task | none % (paper) | factors: mean % | worst factor % | `all` % | random pose % |",
+             "|---|---|---|---|---|---|"]
+    columns: dict[str, list[float]] = {"none": [], "factors": [], "all": []}
+    for task in result["tasks"]:
+        rates = result["success"][task]
+        factors = {s: r for s, r in rates.items() if s not in (NONE, ALL)}
+        factor_mean = sum(factors.values()) / len(factors) if factors else None
+        worst = min(factors, key=factors.get) if factors else None
+        random = result["random_none"].get(task)
+        columns["none"].append(rates[NONE])
+        columns["factors"] += [] if factor_mean is None else [factor_mean]
+        columns["all"] += [rates[ALL]] if ALL in rates else []
+        lines.append(f"| {task.removesuffix('-v1')} | {100 * rates[NONE]:.0f} "
+                     f"({_pct(result['paper']['no_variations'].get(task), False)}) | "
+                     f"{'–' if factor_mean is None else f'{100 * factor_mean:.0f}'} | "
+                     f"{'–' if worst is None else f'{worst} {100 * factors[worst]:.0f}'} | "
+                     f"{f'{100 * rates[ALL]:.0f}' if ALL in rates else '–'} | "
+                     f"{'–' if random is None else f'{100 * random:.0f}'} |")
+    means = {k: (f"{100 * sum(v) / len(v):.0f}" if v else "–") for k, v in columns.items()}
+    paper_none = [result["paper"]["no_variations"].get(t) for t in result["tasks"]]
+    paper_mean = (f"{sum(paper_none) / len(paper_none):.1f}" if paper_none and None not in paper_none else "–")
+    lines.append(f"| **mean** | **{means['none']}** ({paper_mean}) | {means['factors']} | | {means['all']} | |")
+    lines += ["", f"Average change under perturbation (the paper's 13 columns, its 12 factors and `all`; the mean of the "
+                  f"per-task changes): "
+                  f"ours {_pct(_mean_over_paper_columns(result['factor_change']))} %, the paper's SAM2Act "
+                  f"{_pct(paper.AVERAGE_CHANGE['sam2act'])} % and RVT-2 {_pct(paper.AVERAGE_CHANGE['rvt2'])} % "
+                  f"(its 20 tasks)."]
+    return "\n".join(lines) + "\n"
+
+
 def _metric(values: Mapping[str, float], name: str, scale: float) -> str:
     value = values.get(name)
     return "–" if value is None else f"{scale * value:.1f}"

@@ -43,6 +43,7 @@ DATA=${COLOSSEUM_DATA:-data/colosseum}
 OUT=${COLOSSEUM_OUT:-runs/colosseum}
 RESULT=${COLOSSEUM_RESULT:-results/colosseum_cpu.json}  # writes it and the .md and .png beside it
 WEIGHTS=${COLOSSEUM_WEIGHTS:-results/weights/colosseum/sam2act.safetensors}
+README=${COLOSSEUM_README-README.md}               # gets the result's short table (its colosseum-table block); empty: none
 
 say() { echo "[colosseum] $*"; }
 VALIDATION_SEED_START=$($PY -c "import sam2act_ms.data.seeds as seeds; print(seeds.VALIDATION_SEED_START)")
@@ -135,5 +136,8 @@ MINUTES=()
 if [ -n "$TRAIN_MINUTES" ]; then
     MINUTES=(minutes.demos="$DEMOS_MINUTES" minutes.train="$TRAIN_MINUTES" minutes.eval="$(phase_minutes eval)")
 fi
-$PY -m eval.colosseum results="$OUT/eval" out="$RESULT" random="$OUT/random" ${MINUTES[@]+"${MINUTES[@]}"}
-say "wrote $RESULT and the .md and .png beside it"
+README_ARGS=()
+if [ -n "$README" ]; then README_ARGS=(readme="$README"); fi
+$PY -m eval.colosseum results="$OUT/eval" out="$RESULT" random="$OUT/random" ${MINUTES[@]+"${MINUTES[@]}"} \
+    ${README_ARGS[@]+"${README_ARGS[@]}"}
+say "wrote $RESULT and the .md and .png beside it${README:+, and its table into $README}"

@@ -95,6 +95,33 @@ def test_the_result_has_the_schema_and_the_documented_averaging(tmp_path, capsys
                                                                "colosseum_cpu.png"], "no temporary file left"
 
 
+def test_the_readme_gets_the_short_table_between_its_markers_and_nothing_else(tmp_path):
+    root = write_eval(tmp_path / "eval", RATES)
+    write_eval(tmp_path / "random", {t: {"none": 0.0} for t in RATES}, episodes=2,
+               checkpoint={"path": "random", "stage": "baseline", "step": 0, "saved_at": None})
+    readme = tmp_path / "README.md"
+    readme.write_text("# Title\n\nText.\n<!-- colosseum-table:start -->\nold\n<!-- colosseum-table:end -->\nMore.\n")
+    written = tmp_path / "results" / "colosseum_cpu.json"
+    assert colosseum.main([f"results={root}", f"out={written}", f"random={tmp_path / 'random'}",
+                           f"readme={readme}"]) == 0
+    text = readme.read_text()
+    assert text.startswith("# Title\n\nText.\n<!-- colosseum-table:start -->\n| task | none % (paper) |")
+    assert text.endswith("<!-- colosseum-table:end -->\nMore.\n") and "old" not in text
+    assert "| OpenDrawer | 80 (94.7) | 60 | light_color 60 | 20 | 0 |" in text
+    assert "| CloseBox | 0 (89.3) | 20 | light_color 20 | 0 | 0 |" in text
+    assert "| BasketballInHoop | 50 (100.0) | 62 | light_color 25 | 0 | 0 |" in text, "the mean of its 2 factors"
+    assert "| **mean** | **43** (94.7) |" in text
+    assert "the paper's SAM2Act -4.3 % and RVT-2 -19.5 %" in text
+
+    unmarked = tmp_path / "UNMARKED.md"
+    unmarked.write_text("# No markers\n")
+    again = tmp_path / "again" / "colosseum_cpu.json"
+    with pytest.raises(SystemExit) as exit_info:
+        colosseum.main([f"results={root}", f"out={again}", f"readme={unmarked}"])
+    assert exit_info.value.code == 2 and not again.parent.exists(), "refused before anything is written"
+    assert unmarked.read_text() == "# No markers\n"
+
+
 def test_the_learning_curves_the_weights_record_go_into_the_result_its_table_and_a_picture(tmp_path):
     weights = tmp_path / "weights" / "sam2act.safetensors"
     weights.parent.mkdir()
@@ -237,7 +264,7 @@ def test_the_script_refuses_a_bad_task_name_before_any_work(tmp_path):
     env = {**os.environ, "PY": sys.executable, "COLOSSEUM_TASKS": "OpenDrawer-v1 NoSuchTask-v1",
            "COLOSSEUM_DATA": str(tmp_path / "data"), "COLOSSEUM_OUT": str(tmp_path / "runs"),
            "COLOSSEUM_RESULT": str(tmp_path / "results" / "colosseum_cpu.json"),
-           "COLOSSEUM_WEIGHTS": str(tmp_path / "weights" / "sam2act.safetensors")}
+           "COLOSSEUM_WEIGHTS": str(tmp_path / "weights" / "sam2act.safetensors"), "COLOSSEUM_README": ""}
     done = subprocess.run(["bash", str(REPO / "scripts" / "colosseum.sh")], env=env, capture_output=True, text=True,
                           timeout=300)
     assert done.returncode == 2, done.stderr
@@ -250,7 +277,8 @@ def test_the_script_evaluates_only_weights_that_exist(tmp_path):
     weights = tmp_path / "weights" / "sam2act.safetensors"
     env = {**os.environ, "PY": sys.executable, "COLOSSEUM_TASKS": "OpenDrawer-v1", "COLOSSEUM_EVAL_ONLY": "1",
            "COLOSSEUM_DATA": str(tmp_path / "data"), "COLOSSEUM_OUT": str(tmp_path / "runs"),
-           "COLOSSEUM_RESULT": str(tmp_path / "results" / "colosseum_cpu.json"), "COLOSSEUM_WEIGHTS": str(weights)}
+           "COLOSSEUM_RESULT": str(tmp_path / "results" / "colosseum_cpu.json"), "COLOSSEUM_WEIGHTS": str(weights),
+           "COLOSSEUM_README": ""}
     done = subprocess.run(["bash", str(REPO / "scripts" / "colosseum.sh")], env=env, capture_output=True, text=True,
                           timeout=300)
     assert done.returncode == 2, done.stderr

@@ -3,7 +3,8 @@
 - every relative link and image in README.md and docs/*.md resolves to a file, and a ``#anchor`` to a heading of
   its page (GitHub's heading ids);
 - the README's MemoryBench table (between its ``memorybench-table`` markers) is the table that
-  ``python -m eval.memorybench`` wrote to results/memorybench_cpu.md;
+  ``python -m eval.memorybench`` wrote to results/memorybench_cpu.md, and its Colosseum table (between its
+  ``colosseum-table`` markers) is the short form of results/colosseum_cpu.json;
 - the README stays short;
 - no line of the repository refers to its authors' work periods (pytest's fixture scope name aside).
 
@@ -115,6 +116,20 @@ def test_the_readme_table_is_the_published_one():
     # the "(stale)" marks depend on the checkout's git history (a shallow clone has none): the rest on the file alone
     assert [line.replace(" (stale) |", " |") for line in readme_table] == rendered, (
         "README table is not what eval.memorybench renders from results/memorybench_cpu.json: rerun it")
+
+
+def test_the_readme_colosseum_table_is_the_published_result():
+    """``eval.colosseum readme=`` writes ``readme_table`` of the result between the README's colosseum markers."""
+    from eval.colosseum_result import README_MARKERS, readme_table
+
+    text = README.read_text(encoding="utf-8")
+    lines = text.splitlines(keepends=True)
+    found = [[i for i, line in enumerate(lines) if line.strip() == marker] for marker in README_MARKERS]
+    assert [len(f) for f in found] == [1, 1] and found[0][0] < found[1][0], "one pair of colosseum-table markers"
+    between = "".join(lines[found[0][0] + 1:found[1][0]])
+    result = json.loads((ROOT / "results" / "colosseum_cpu.json").read_text(encoding="utf-8"))
+    assert between == readme_table(result), (
+        "README's Colosseum table is not results/colosseum_cpu.json's: rerun python -m eval.colosseum ... readme=")
 
 
 def test_the_readme_is_short():
