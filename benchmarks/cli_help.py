@@ -26,7 +26,7 @@ COMMANDS = (
     "eval", "eval.colosseum", "eval.memorybench", "eval.offline", "eval.publish",
     "benchmarks.env_steps", "benchmarks.memory", "benchmarks.models", "benchmarks.renderer",
     "benchmarks.variation_signature", "benchmarks.eval_workers", "benchmarks.cli_help",
-    "scripts/make_training_pictures.py", "scripts/make_virtual_views.py",
+    "scripts/make_training_pictures.py", "scripts/make_virtual_views.py", "scripts/colosseum_instruction_choices.py",
 )
 """Every command line of the project: ``python -m <module>``, or ``python <path>`` for a script."""
 

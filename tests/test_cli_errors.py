@@ -353,4 +353,6 @@ def test_picture_scripts_bad_input(tmp_path, capsys):
     fails(views, ["size=0"], capsys, prog, "size must be >= 1, got 0")
     fails(views, ["seed=-1"], capsys, prog, "seed must be >= 0, got -1")
     fails(views, [f"out={tmp_path}"], capsys, prog, "out=", "is a folder")
+    prog = "scripts/colosseum_instruction_choices.py"
+    fails(script_main(prog), [f"eval_dir={tmp_path}"], capsys, prog, "has no folder of SlideBlockToColorTarget-v1")
     assert list(tmp_path.iterdir()) == []
