@@ -65,6 +65,7 @@ def test_a_factor_that_does_not_apply_is_an_error_and_all_skips_it(tmp_path):
     (dict(lights=[0, 1]), "unknown config key"),
     (dict(not_applicable={"fog": "no"}), "unknown factor"),
     (dict(task="ReopenDrawer-v1"), "configures task"),
+    (dict(distractor={"areas": [[0.3, 0.35, 0.0, 0.3]], "half_size": [0.015, 0.035]}), "narrower than 0.060 m"),
 ])
 def test_config_errors_name_the_problem(tmp_path, changes, match):
     with pytest.raises(ValueError, match=match):
@@ -135,6 +136,30 @@ def test_distractors_are_two_per_area_inside_it_and_apart(config):
             for other in specs[:i]:
                 assert math.dist(spec.xy, other.xy) >= r + other.footprint_radius + gap - 1e-9
     assert shapes == {"box", "sphere", "cylinder", "capsule"}
+
+
+def test_a_distractor_wider_than_its_area_is_scaled_down_to_fit_and_one_that_fits_is_kept():
+    """BasketballInHoop's areas are 0.10 m across, and a capsule near half_size's top spans 0.12 m: drawing
+    seed 1,000,003's distractors raised before."""
+    from tasks.perturbations.sampling import DistractorSpec, _fit
+
+    area = (0.36, 0.46, 0.02, 0.36)
+    capsule = DistractorSpec("capsule", (0.025, 0.036), (0.1, 0.2, 0.3), (0.0, 0.0), 0.5)
+    fitted = _fit(capsule, area)
+    assert fitted.footprint_radius == pytest.approx(0.05) and (fitted.shape, fitted.color, fitted.yaw) == \
+        (capsule.shape, capsule.color, capsule.yaw)
+    assert np.allclose(np.divide(fitted.dims, capsule.dims), 0.05 / 0.061), "the shape's proportions kept"
+    small = DistractorSpec("box", (0.02, 0.03, 0.02), (0.1, 0.2, 0.3), (0.0, 0.0), 0.5)
+    assert _fit(small, area) is small, "no change, no draw: every distractor that fitted is drawn as before"
+    config = load_task_config("BasketballInHoop-v1")
+    widest = 0.0
+    for seed in range(1_000_000, 1_000_040):
+        for i, spec in enumerate(draw_episode(config, ("distractor",), seed).distractors):
+            x0, x1, y0, y1 = config.distractor.areas[i // 2]
+            r = spec.footprint_radius
+            assert x0 + r - 1e-9 <= spec.xy[0] <= x1 - r + 1e-9 and y0 + r - 1e-9 <= spec.xy[1] <= y1 - r + 1e-9
+            widest = max(widest, r)
+    assert widest == pytest.approx(0.05), "some distractor was scaled to the areas' 0.10 m"
 
 
 # ---------------------------------------------------------------------- textures

@@ -84,6 +84,10 @@ class TaskPerturbationConfig:
         for area in self.distractor.areas:
             if len(area) != 4 or area[0] >= area[1] or area[2] >= area[3]:
                 raise ValueError(f"{where}: distractor area {area} must be [x_min, x_max, y_min, y_max]")
+            smallest = 4 * self.distractor.half_size[0]  # a capsule at half_size's low end: 2 x (r + half length)
+            if min(area[1] - area[0], area[3] - area[2]) < smallest:
+                raise ValueError(f"{where}: distractor area {area} is narrower than {smallest:.3f} m, the footprint "
+                                 f"of the smallest distractor (4 x distractor.half_size low)")
         unknown = sorted(set(self.not_applicable) - set(FACTORS))
         if unknown:
             raise ValueError(f"{where}: not_applicable names unknown factor(s) {unknown}; valid: {', '.join(FACTORS)}")

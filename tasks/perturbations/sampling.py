@@ -122,16 +122,28 @@ def _distractors(rng: np.random.Generator, config: TaskPerturbationConfig) -> tu
                 dims = (float(rng.uniform(lo, 0.75 * hi)), float(rng.uniform(lo, hi)))
             color = _uniform_rgb(rng, (0.0, 1.0))
             yaw = float(rng.uniform(-np.pi, np.pi))
-            placed.append(_place(rng, DistractorSpec(shape, dims, color, (0.0, 0.0), yaw), area, placed, cfg.min_gap))
+            spec = _fit(DistractorSpec(shape, dims, color, (0.0, 0.0), yaw), area)
+            placed.append(_place(rng, spec, area, placed, cfg.min_gap))
     return tuple(placed)
+
+
+def _fit(spec: DistractorSpec, area) -> DistractorSpec:
+    """``spec`` scaled down (its shape kept) until its footprint fits across the narrower side of ``area``; as it
+    was when it fits already. A capsule drawn near the top of ``half_size`` spans up to 0.12 m, wider than an area
+    between a task's objects may be; the check on the config (``distractor area ... narrower than``) keeps the
+    smallest distractor inside every area."""
+    room = min(area[1] - area[0], area[3] - area[2]) / 2
+    r = spec.footprint_radius
+    if r <= room:
+        return spec
+    scale = room / r * (1 - 1e-6)  # just inside, so that rounding leaves _place a range to draw from
+    return DistractorSpec(spec.shape, tuple(d * scale for d in spec.dims), spec.color, spec.xy, spec.yaw)
 
 
 def _place(rng, spec: DistractorSpec, area, placed: list[DistractorSpec], min_gap: float) -> DistractorSpec:
     """``spec`` moved to a uniform point of ``area`` where its footprint stays inside and clear of ``placed``."""
     r = spec.footprint_radius
     x_min, x_max, y_min, y_max = area
-    if x_max - x_min < 2 * r or y_max - y_min < 2 * r:
-        raise ValueError(f"distractor area {area} is too small for a {spec.shape} of footprint radius {r:.3f} m")
     for _ in range(_PLACEMENT_TRIES):
         xy = (float(rng.uniform(x_min + r, x_max - r)), float(rng.uniform(y_min + r, y_max - r)))
         if all(np.hypot(xy[0] - o.xy[0], xy[1] - o.xy[1]) >= r + o.footprint_radius + min_gap for o in placed):
