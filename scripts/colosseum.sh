@@ -84,7 +84,7 @@ elif [ "$RETRAIN" != 1 ] && [ -f "$WEIGHTS" ]; then
 fi
 
 if [ "$REUSE" = 0 ]; then
-    phase_start
+    phase_start demos
     $PY -m tasks.generate tasks="$TASK_LIST" episodes="$TRAIN_EPISODES" out="$DATA/train" workers="$WORKERS"
     $PY -m tasks.generate tasks="$TASK_LIST" episodes="$VAL_EPISODES" seed_start="$VALIDATION_SEED_START" \
         obs_every=100000 out="$DATA/val" workers="$WORKERS"
@@ -92,7 +92,7 @@ if [ "$REUSE" = 0 ]; then
 
     # One stage-1 run over every task: the replay draws each task equally often (data.task_uniform) and the
     # open-loop metrics are logged per task (eval/<task>/... in metrics.jsonl).
-    phase_start
+    phase_start train
     STAGE1=("$PY" -m trainer.stage1)
     if [ "$TRAIN_PROCS" -gt 1 ]; then
         STAGE1=("$(dirname "$PY")/torchrun" --standalone --nproc_per_node "$TRAIN_PROCS" -m trainer.stage1)
@@ -118,7 +118,7 @@ print(minutes.get("demos", ""), minutes.get("train", ""))' "${WEIGHTS%.safetenso
 # Closed loop from the published weights: per setting, only on the tasks it applies to.
 VIDEO=(video_episodes="$VIDEO_EPISODES")
 if [ "$VIDEO_EPISODES" = 0 ]; then VIDEO=(video=false); fi
-phase_start
+phase_start eval
 for line in "${PLAN_LINES[@]}"; do
     read -r setting applies <<< "$line"
     read -r -a where <<< "$applies"

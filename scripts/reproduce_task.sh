@@ -30,7 +30,7 @@ mkdir -p "$OUT"
 source scripts/lib/phases.sh
 phases_init "$OUT/phase_seconds" demos stage1 stage2 eval
 
-phase_start
+phase_start demos
 $PY -m tasks.generate tasks="$TASK" episodes="$TRAIN_EPISODES" out="$DATA/train" workers="$WORKERS"
 $PY -m tasks.generate tasks="$TASK" episodes="$VAL_EPISODES" seed_start="$VALIDATION_SEED_START" obs_every=100000 \
     out="$DATA/val" workers="$WORKERS"
@@ -43,7 +43,7 @@ STAGE1_DATA=(data.replay="$DATA/replay/$TASK")
 if [ "$STAGE1_EPISODES" -lt "$TRAIN_EPISODES" ]; then
     STAGE1_DATA=(data.replay="$DATA/replay/$TASK-first$STAGE1_EPISODES" data.episodes_per_task="$STAGE1_EPISODES")
 fi
-phase_start
+phase_start stage1
 $PY -m trainer.stage1 --config configs/train/stage1_cpu.yaml "${COMMON[@]}" "${STAGE1_DATA[@]}" \
     run.dir="$OUT/stage1" run.steps="$STAGE1_STEPS" augment.yaw_range_deg="$AUGMENT_YAW_DEG"
 phase_end stage1
@@ -54,14 +54,14 @@ if [ "$STAGE2_PROCS" -gt 1 ]; then
     STAGE2=(env OMP_NUM_THREADS=1 "$(dirname "$PY")/torchrun" --standalone --nproc_per_node "$STAGE2_PROCS"
             -m trainer.stage2)
 fi
-phase_start
+phase_start stage2
 "${STAGE2[@]}" --config configs/train/stage2_cpu.yaml "${COMMON[@]}" data.replay="$DATA/replay/$TASK" \
     run.dir="$OUT/stage2" run.steps="$STAGE2_STEPS" windows="$STAGE2_PROCS" \
     init="$OUT/stage1/checkpoints/last.pt" augment.enabled="$STAGE2_AUGMENT" augment.per_window=true \
     augment.yaw_range_deg="$AUGMENT_YAW_DEG"
 phase_end stage2
 
-phase_start
+phase_start eval
 for policy in sam2act:stage1 sam2act_plus:stage2; do
     name=${policy%%:*}
     ckpt="$OUT/${policy##*:}/checkpoints/last.pt"

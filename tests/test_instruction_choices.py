@@ -11,7 +11,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import tasks.envs  # noqa: F401
+import tasks.envs  # noqa: F401  (registers the task pack)
 
 REPO = Path(__file__).resolve().parents[1]
 SEED = 610_300  # a debugging seed

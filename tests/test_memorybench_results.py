@@ -364,9 +364,19 @@ def test_phase_seconds_add_up_over_the_runs_of_a_resumed_script(tmp_path):
 
     file = tmp_path / "phase_seconds"
     script = (f"source {Path(__file__).parents[1] / 'scripts/lib/phases.sh'}; phases_init {file} demos eval; "
-              "phase_start; PHASE_T0=$((PHASE_T0 - 90)); phase_end demos; phase_minutes demos")
+              "phase_start demos; PHASE_T0=$((PHASE_T0 - 90)); phase_end demos; phase_minutes demos")
     for expected in ("1.5", "3.0"):
         out = subprocess.run(["bash", "-euo", "pipefail", "-c", script], capture_output=True, text=True, check=True)
         assert out.stdout == expected
     assert file.read_text() == "demos 180\neval 0\n"
     assert memorybench_rows.phase_minutes(file) == {"demos": 3.0, "eval": 0.0}
+    # a run that fails (or is stopped) inside a phase keeps the seconds it ran
+    failing = (f"source {Path(__file__).parents[1] / 'scripts/lib/phases.sh'}; phases_init {file} demos eval; "
+               "phase_start eval; PHASE_T0=$((PHASE_T0 - 60)); false; echo unreachable")
+    out = subprocess.run(["bash", "-euo", "pipefail", "-c", failing], capture_output=True, text=True)
+    assert out.returncode == 1 and "unreachable" not in out.stdout, "the failure's status is the script's"
+    assert file.read_text() == "demos 180\neval 60\n"
+    mismatched = (f"source {Path(__file__).parents[1] / 'scripts/lib/phases.sh'}; phases_init {file} demos eval; "
+                  "phase_start eval; phase_end demos")
+    out = subprocess.run(["bash", "-euo", "pipefail", "-c", mismatched], capture_output=True, text=True)
+    assert out.returncode == 2 and "phase_end demos, but the phase running is 'eval'" in out.stderr
