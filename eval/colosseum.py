@@ -4,7 +4,7 @@
     python -m eval.colosseum results=runs/eval/sam2act_plus   # the <setting>/results.json that `python -m eval` wrote
     python -m eval.colosseum results=runs/colosseum/eval out=results/colosseum_cpu.json
                              [random=runs/colosseum/random] [minutes.demos=12 minutes.train=80 minutes.eval=600]
-                             [readme=README.md]
+                             [weights=results/weights/colosseum/sam2act.safetensors] [readme=README.md]
     python -m eval.colosseum plan=true tasks=OpenDrawer-v1,CloseBox-v1 [settings=none,light_color,all]
     python -m eval.colosseum reusable=results/weights/colosseum/sam2act.safetensors tasks=... steps=N
                              train_episodes=N augment_yaw_deg=0
@@ -57,6 +57,8 @@ class ColosseumConfig:
     random: str | None = setting(None, help="with out: the random-pose baseline's eval out folder "
                                             "(<random>/none/results.json) (null: random_none is empty)")
     minutes: PhaseMinutes = setting(factory=PhaseMinutes, help="with out: the minutes each phase took")
+    weights: str | None = setting(None, help="with out: the published weights that were evaluated (their record "
+                                             "gives the training commit and curves; checked by sha256)")
     readme: str | None = setting(None, help="with out: also write the short table between the colosseum-table "
                                             "start and end marker lines of this file (e.g. README.md)")
     plan: bool = setting(False, help="print '<setting> <task> ...' per setting to evaluate for tasks")
@@ -78,10 +80,10 @@ class ColosseumConfig:
         if len(modes) != 1:
             raise InputError(f"give one of results=..., plan=true or reusable=...; got {', '.join(modes) or 'none'}")
         given_minutes = self.phase_minutes() is not None
-        if self.results is None and (self.out or self.random or given_minutes or self.readme):
-            raise InputError("out, random, minutes and readme go with results=..., an eval out folder")
-        if self.out is None and (self.random or given_minutes or self.readme):
-            raise InputError("random, minutes and readme go with out=...")
+        if self.results is None and (self.out or self.random or given_minutes or self.readme or self.weights):
+            raise InputError("out, random, minutes, weights and readme go with results=..., an eval out folder")
+        if self.out is None and (self.random or given_minutes or self.readme or self.weights):
+            raise InputError("random, minutes, weights and readme go with out=...")
         if self.settings is not None and not self.plan:
             raise InputError("settings goes with plan=true")
         if self.results is not None and self.tasks is not None:
@@ -139,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
             from eval.memorybench_report import readme_with_table
             from sam2act_ms.utils.io import write_bytes_atomic
 
-            result = write_result(config.results, config.out, config.random, config.phase_minutes())
+            result = write_result(config.results, config.out, config.random, config.phase_minutes(), config.weights)
             if config.readme is not None:
                 text = readme_with_table(Path(config.readme), readme_table(result), README_MARKERS)
                 write_bytes_atomic(config.readme, text.encode())

@@ -130,19 +130,27 @@ def random_rates(root: str | Path | None, tasks: list[str]) -> dict[str, float]:
     return {t: summaries[t]["success_rate"] for t in tasks if t in summaries}
 
 
-def _published_record(checkpoint: dict) -> tuple[dict | None, dict | None]:
-    """(the JSON record, {"path", "sha256"}) of the published weights ``checkpoint`` names, or (None, None) when it
-    names a trainer checkpoint."""
-    path = Path(str(checkpoint.get("path", "")))
+def _published_record(checkpoint: dict, weights: str | Path | None = None) -> tuple[dict | None, dict | None]:
+    """(the JSON record, {"path", "sha256", ...}) of the published weights that were evaluated: ``weights`` (a
+    .safetensors file), else the file ``checkpoint`` names; (None, None) when neither is published weights.
+    :class:`InputError` when ``weights`` is not what was evaluated (another sha256 than ``checkpoint``'s)."""
+    path = Path(str(weights if weights is not None else checkpoint.get("path", "")))
+    if weights is not None and (path.suffix != ".safetensors" or not path.with_suffix(".json").is_file()):
+        raise InputError(f"weights={str(weights)!r}: not published weights (a .safetensors file with its .json "
+                         f"record beside it)")
     if path.suffix != ".safetensors" or not path.with_suffix(".json").is_file():
         return None, None
     record = read_json(path.with_suffix(".json"))
+    evaluated = checkpoint.get("sha256")
+    if evaluated is not None and record.get("sha256") != evaluated:
+        raise InputError(f"weights={str(path)!r} has sha256 {record.get('sha256')}, but the evaluations ran "
+                         f"{evaluated}: name the weights that were evaluated")
     return record, {"path": str(path), "sha256": record.get("sha256"), "step": record.get("step"),
                     "train_seconds": record.get("train_seconds")}
 
 
 def colosseum_result(reports: Mapping[str, dict], random: Mapping[str, float] | None = None,
-                     minutes: Mapping[str, float] | None = None) -> dict:
+                     minutes: Mapping[str, float] | None = None, weights: str | Path | None = None) -> dict:
     """The published result (its JSON, see the module docstring) of ``read_eval_reports``' reports,
     after the checks: the factors apply to their tasks, every task and setting has episodes, one checkpoint."""
     from sam2act_ms.utils.provenance import code_state, machine
@@ -157,7 +165,7 @@ def colosseum_result(reports: Mapping[str, dict], random: Mapping[str, float] | 
     tasks = suite_order(list(rates))
     factor_change = {r.setting: _number(r.mean_change_pct) for r in rows if r.setting != NONE}
     of_means = {r.setting: _number(change_of_task_means(rates, r.setting)) for r in rows if r.setting != NONE}
-    record, weights = _published_record(checkpoint)
+    record, weights = _published_record(checkpoint, weights)
     trained = ((record or {}).get("code") or {}).get("training")
     writing = code_state()
     seeds = sorted({e["seed"] for report in reports.values() for episodes in report.get("episodes", {}).values()
@@ -351,14 +359,14 @@ def plot_factor_change(result: dict, path: str | Path, clip: float = 120.0) -> N
 
 
 def write_result(root: str | Path, out: str | Path, random_root: str | Path | None = None,
-                 minutes: Mapping[str, float] | None = None) -> dict:
+                 minutes: Mapping[str, float] | None = None, weights: str | Path | None = None) -> dict:
     """Read the evaluations under ``root`` (and the random baseline's under ``random_root``), then write
     ``out`` (``*.json``) and the ``.md`` and ``.png`` beside it, each atomically -> the result."""
     from sam2act_ms.utils.io import write_bytes_atomic, write_json_atomic
 
     reports = read_eval_reports(root)
     tasks = suite_order(sorted({task for report in reports.values() for task in report["tasks"]}))
-    result = colosseum_result(reports, random_rates(random_root, tasks), minutes)
+    result = colosseum_result(reports, random_rates(random_root, tasks), minutes, weights)
     out = Path(out)
     write_json_atomic(out, result)
     write_bytes_atomic(out.with_suffix(".md"), result_markdown(result).encode())

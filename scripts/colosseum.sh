@@ -138,6 +138,7 @@ if [ -n "$TRAIN_MINUTES" ]; then
 fi
 README_ARGS=()
 if [ -n "$README" ]; then README_ARGS=(readme="$README"); fi
-$PY -m eval.colosseum results="$OUT/eval" out="$RESULT" random="$OUT/random" ${MINUTES[@]+"${MINUTES[@]}"} \
+$PY -m eval.colosseum results="$OUT/eval" out="$RESULT" random="$OUT/random" weights="$WEIGHTS" \
+    ${MINUTES[@]+"${MINUTES[@]}"} \
     ${README_ARGS[@]+"${README_ARGS[@]}"}
 say "wrote $RESULT and the .md and .png beside it${README:+, and its table into $README}"

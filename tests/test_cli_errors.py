@@ -150,8 +150,8 @@ def test_colosseum_bad_input(tmp_path, capsys):
     fails(main, [f"results={tmp_path}", f"out={tmp_path / 'result.txt'}"], capsys, prog, "the result is a .json file")
     fails(main, [f"results={not_json}", f"out={tmp_path / 'result.json'}"], capsys, prog,
           "out needs results to be an eval out folder")
-    fails(main, [f"results={tmp_path}", "random=runs/random"], capsys, prog, "random, minutes and readme go with out")
-    fails(main, [f"results={tmp_path}", "readme=README.md"], capsys, prog, "random, minutes and readme go with out")
+    fails(main, [f"results={tmp_path}", "random=runs/random"], capsys, prog, "random, minutes, weights and readme go with out")
+    fails(main, [f"results={tmp_path}", "readme=README.md"], capsys, prog, "random, minutes, weights and readme go with out")
     fails(main, [f"results={tmp_path}", f"out={tmp_path / 'r.json'}", f"readme={tmp_path / 'NO.md'}"], capsys, prog,
           "NO.md")
     fails(main, [f"results={tmp_path}", f"out={tmp_path / 'r.json'}", "minutes.demos=1"], capsys, prog,

@@ -130,9 +130,12 @@ def test_the_learning_curves_the_weights_record_go_into_the_result_its_table_and
     weights.with_suffix(".json").write_text(json.dumps({
         "sha256": "f" * 64, "step": 2000, "code": {"training": {"commit": "c" * 40, "dirty": False}},
         "curves": {"OpenDrawer-v1": curve, "CloseBox-v1": curve[:1], "Elsewhere-v1": curve}}))
-    root = write_eval(tmp_path / "eval", RATES, checkpoint={**CHECKPOINT, "path": str(weights)})
+    # python -m eval records the weights' sha256, not their path: the writer is told which file was evaluated
+    evaluated = {k: v for k, v in CHECKPOINT.items() if k != "path"} | {"sha256": "f" * 64}
+    root = write_eval(tmp_path / "eval", RATES, checkpoint=evaluated)
     written = tmp_path / "colosseum_cpu.json"
-    result = write_result(root, written)
+    assert write_result(root, written)["commit"] == "a" * 40, "without the weights: the writing commit"
+    result = write_result(root, written, weights=weights)
     assert result["curves"] == {"CloseBox-v1": curve[:1], "OpenDrawer-v1": curve}, "the result's tasks, suite order"
     assert result["commit"] == "c" * 40, "the training's"
     md = written.with_suffix(".md").read_text()
@@ -143,9 +146,15 @@ def test_the_learning_curves_the_weights_record_go_into_the_result_its_table_and
     record = json.loads(weights.with_suffix(".json").read_text())
     record["code"]["training"]["dirty"] = True
     weights.with_suffix(".json").write_text(json.dumps(record))
-    write_result(root, written)
+    write_result(root, written, weights=weights)
     assert "Policy trained at commit ccccccc (the training tree had uncommitted or untracked files);" in \
         written.with_suffix(".md").read_text()
+    record["sha256"] = "e" * 64
+    weights.with_suffix(".json").write_text(json.dumps(record))
+    with pytest.raises(InputError, match="but the evaluations ran f+: name the weights that were evaluated"):
+        write_result(root, written, weights=weights)
+    with pytest.raises(InputError, match="not published weights"):
+        write_result(root, written, weights=tmp_path / "missing.safetensors")
 
 
 def test_the_writer_refuses_a_factor_that_does_not_apply_and_names_it(tmp_path, capsys):
