@@ -29,7 +29,8 @@ STEPS=${COLOSSEUM_STEPS:-6000}
 # tasks whose demos hold one yaw throughout (PlaceWineAtRackLocation 0/10, MeatOnGrill 5/10; docs/results.md).
 AUGMENT_YAW_DEG=${COLOSSEUM_AUGMENT_YAW_DEG:-0}
 EVAL_EVERY=${COLOSSEUM_EVAL_EVERY:-1000}
-WORKERS=${COLOSSEUM_WORKERS:-1}                    # processes of tasks.generate and of python -m eval (workers)
+WORKERS=${COLOSSEUM_WORKERS:-2}                    # processes of tasks.generate and of python -m eval (workers): the
+# 2 cores the result was measured on (one intra-op thread each; benchmarks.eval_workers: 1.31x over one)
 MAX_KEYFRAMES=${COLOSSEUM_MAX_KEYFRAMES:-25}       # policy steps before an episode fails (RVT-2 / SAM2Act: 25)
 VIDEO_EPISODES=${COLOSSEUM_VIDEO_EPISODES:-1}      # filmed episodes per task and setting; 0: no videos
 CONFIG=${COLOSSEUM_CONFIG:-configs/train/stage1_cpu.yaml}
