@@ -109,7 +109,7 @@ class ColosseumConfig:
             check_output_file(self.out, "out")
         if self.readme is not None:
             from eval.colosseum_result import README_MARKERS
-            from eval.memorybench_report import readme_with_table
+            from sam2act_ms.utils.io import readme_with_table
 
             readme_with_table(Path(self.readme), "", README_MARKERS)  # the markers are checked before any work
 
@@ -138,8 +138,7 @@ def main(argv: list[str] | None = None) -> int:
             return 0 if why is None else 1
         if config.out is not None:
             from eval.colosseum_result import README_MARKERS, readme_table, result_markdown, write_result
-            from eval.memorybench_report import readme_with_table
-            from sam2act_ms.utils.io import write_bytes_atomic
+            from sam2act_ms.utils.io import readme_with_table, write_bytes_atomic
 
             result = write_result(config.results, config.out, config.random, config.phase_minutes(), config.weights)
             if config.readme is not None:

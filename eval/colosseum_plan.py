@@ -49,8 +49,8 @@ def evaluation_plan(tasks: list[str], settings: list[str] | None = None) -> list
 def reusable_weights(weights: str | Path, tasks: list[str], steps: int, train_episodes: int,
                      augment_yaw_deg: float) -> str | None:
     """None when the published ``weights`` are a stage-1 policy trained on ``tasks`` (in that order) for ``steps``
-    steps on ``train_episodes`` demos per task with the augmentation's yaw range ``augment_yaw_deg``, by code that trains what today's code would, on demos of today's
-    demonstrators; else why not.
+    steps on ``train_episodes`` demos per task with the augmentation's yaw range ``augment_yaw_deg``, by code that
+    trains what today's code would, on demos of today's demonstrators; else why not.
 
     "Code that trains what today's would": the training's commit was recorded clean, and the model and trainer
     code (``eval.memorybench_rows.CODE_PARTS``, as for a MemoryBench row) has not changed between it and this work

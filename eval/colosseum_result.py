@@ -25,7 +25,7 @@ Variations" and the random-pose baseline, then per setting our change beside the
 the ``.png`` beside it (that comparison as bars). It refuses a result of a factor that does not apply to its task, a
 task and setting with no episodes, and settings evaluated from different checkpoints. ``curves`` are the
 in-training open-loop metrics of every task on its held-out demos, as the published weights record them
-(``eval.publish``; {} for a trainer checkpoint); with them the ``.md`` gives each task's last point and
+(``eval.publish``; {} without ``weights``, as for a trainer checkpoint); with them the ``.md`` gives each task's last point and
 ``<out stem>_curves.png`` draws them.
 """
 from __future__ import annotations
@@ -130,16 +130,16 @@ def random_rates(root: str | Path | None, tasks: list[str]) -> dict[str, float]:
     return {t: summaries[t]["success_rate"] for t in tasks if t in summaries}
 
 
-def _published_record(checkpoint: dict, weights: str | Path | None = None) -> tuple[dict | None, dict | None]:
-    """(the JSON record, {"path", "sha256", ...}) of the published weights that were evaluated: ``weights`` (a
-    .safetensors file), else the file ``checkpoint`` names; (None, None) when neither is published weights.
-    :class:`InputError` when ``weights`` is not what was evaluated (another sha256 than ``checkpoint``'s)."""
-    path = Path(str(weights if weights is not None else checkpoint.get("path", "")))
-    if weights is not None and (path.suffix != ".safetensors" or not path.with_suffix(".json").is_file()):
+def _published_record(checkpoint: dict, weights: str | Path | None) -> tuple[dict | None, dict | None]:
+    """(the JSON record, {"path", "sha256", ...}) of the published ``weights`` that were evaluated (``python -m
+    eval`` records their sha256 in ``checkpoint``, not their path); (None, None) without ``weights``.
+    :class:`InputError` when ``weights`` is not published weights or not what was evaluated (another sha256)."""
+    if weights is None:
+        return None, None
+    path = Path(weights)
+    if path.suffix != ".safetensors" or not path.with_suffix(".json").is_file():
         raise InputError(f"weights={str(weights)!r}: not published weights (a .safetensors file with its .json "
                          f"record beside it)")
-    if path.suffix != ".safetensors" or not path.with_suffix(".json").is_file():
-        return None, None
     record = read_json(path.with_suffix(".json"))
     evaluated = checkpoint.get("sha256")
     if evaluated is not None and record.get("sha256") != evaluated:

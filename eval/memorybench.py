@@ -63,13 +63,14 @@ class MemoryBenchConfig:
                                      "are missing or stale, what make reproduce runs")
 
     def check(self) -> None:
-        from eval.memorybench_report import readme_with_table
+        from eval.memorybench_report import README_MARKERS
+        from sam2act_ms.utils.io import readme_with_table
 
         check_output_dir(self.out, "out")
         if self.publish_weights is not None:
             check_output_dir(self.publish_weights, "publish_weights")
         if self.readme is not None:
-            readme_with_table(Path(self.readme), "")  # the markers are checked before anything is written
+            readme_with_table(Path(self.readme), "", README_MARKERS)  # the markers are checked before anything is written
 
     def path(self, suffix: str) -> Path:
         """``<out>/memorybench_cpu<suffix>``."""
@@ -79,7 +80,8 @@ class MemoryBenchConfig:
 def main(argv: list[str] | None = None) -> int:
     config = parse_command(PROG, __doc__, MemoryBenchConfig, argv)
     from eval.memorybench_factors import collect_factors, factors_markdown, plot_factors, stale_factor_entries
-    from eval.memorybench_report import learning_curves, markdown, plot_curves, readme_with_table
+    from eval.memorybench_report import README_MARKERS, learning_curves, markdown, plot_curves
+    from sam2act_ms.utils.io import readme_with_table
     from eval.memorybench_rows import collect, read_document, stale_rows, table_document, tasks_to_run
     from sam2act_ms.utils.cli import InputError
     from sam2act_ms.utils.io import write_bytes_atomic, write_json_atomic
@@ -114,7 +116,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"stale factor entry (its weights are not the row's): {task} {policy} {factor}")
     write_bytes_atomic(config.path(".md"), markdown(table, stale).encode())
     if config.readme is not None:
-        write_bytes_atomic(config.readme, readme_with_table(Path(config.readme), markdown(table, stale)).encode())
+        write_bytes_atomic(config.readme, readme_with_table(Path(config.readme), markdown(table, stale),
+                                                                README_MARKERS).encode())
     if kept:
         print(f"kept from the earlier {config.path('.json')} (not in {config.runs}): {', '.join(kept)}")
     for (task, policy), reasons in stale.items():

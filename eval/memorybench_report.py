@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 from eval.memorybench_rows import BASELINE, POLICIES
-from sam2act_ms.utils.cli import InputError, check_input_file
 from sam2act_ms.utils.io import write_figure_png
 from sam2act_ms.utils.provenance import short_commit
 
@@ -46,19 +45,6 @@ def markdown(table: dict, stale: dict[tuple[str, str], list[str]] | None = None)
                          f"{short_commit(row.get('provenance'))}"
                          f"{' (stale)' if (task, policy) in (stale or {}) else ''} |")
     return "\n".join(lines) + "\n"
-
-
-def readme_with_table(path: Path, table_md: str, markers: tuple[str, str] = README_MARKERS) -> str:
-    """The text of ``path`` with the lines between its two ``markers`` lines (the MemoryBench table's by default)
-    replaced by ``table_md``; :class:`InputError` unless each marker is there once, on a line of its own, the start
-    before the end."""
-    lines = check_input_file(path, "readme").read_text().splitlines(keepends=True)
-    found = [[i for i, line in enumerate(lines) if line.strip() == marker] for marker in markers]
-    if [len(f) for f in found] != [1, 1] or found[0][0] > found[1][0]:
-        raise InputError(f"readme={str(path)!r}: needs the line {markers[0]} and, below it, the line "
-                         f"{markers[1]}, once each, around the table; found {[len(f) for f in found]}")
-    start, end = found[0][0], found[1][0]
-    return "".join(lines[:start + 1]) + table_md + "".join(lines[end:])
 
 
 def learning_curves(table: dict) -> tuple[dict[str, dict[str, list[list]]], list[str]]:

@@ -84,3 +84,18 @@ def write_figure_png(fig: Any, path: str | Path, dpi: int) -> None:
     fig.savefig(buffer, format="png", dpi=dpi)
     plt.close(fig)
     write_bytes_atomic(path, buffer.getvalue())
+
+
+def readme_with_table(path: Path, table_md: str, markers: tuple[str, str]) -> str:
+    """The text of ``path`` with the lines between its two ``markers`` lines (e.g. a README's generated table)
+    replaced by ``table_md``; :class:`InputError` unless each marker is there once, on a line of its own, the start
+    before the end."""
+    from sam2act_ms.utils.cli import check_input_file
+
+    lines = check_input_file(path, "readme").read_text().splitlines(keepends=True)
+    found = [[i for i, line in enumerate(lines) if line.strip() == marker] for marker in markers]
+    if [len(f) for f in found] != [1, 1] or found[0][0] > found[1][0]:
+        raise InputError(f"readme={str(path)!r}: needs the line {markers[0]} and, below it, the line "
+                         f"{markers[1]}, once each, around the table; found {[len(f) for f in found]}")
+    start, end = found[0][0], found[1][0]
+    return "".join(lines[:start + 1]) + table_md + "".join(lines[end:])
