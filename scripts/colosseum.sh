@@ -22,7 +22,8 @@ read -r -a SETTINGS <<< "${COLOSSEUM_SETTINGS:-}"   # default: none, every facto
 TRAIN_EPISODES=${COLOSSEUM_TRAIN_EPISODES:-20}     # training demos per task, seeds 0..N-1, unperturbed
 VAL_EPISODES=${COLOSSEUM_VAL_EPISODES:-3}          # per task, the in-training open-loop metrics of every task
 EPISODES=${COLOSSEUM_EPISODES:-10}                 # test episodes per task and setting (the test seeds, sam2act_ms/data/seeds.py)
-RANDOM_EPISODES=${COLOSSEUM_RANDOM_EPISODES:-$EPISODES}  # the random-pose baseline's, per task, under none
+RANDOM_EPISODES=${COLOSSEUM_RANDOM_EPISODES:-5}  # the random-pose baseline's, per task, under none: 5, as most of its
+# episodes run all their keyframes (10 per task took 15.1 of the 96.2 evaluation minutes on 2026-12-22)
 STEPS=${COLOSSEUM_STEPS:-6000}
 # The SE(3) augmentation's yaw range (degrees; configs/train/stage1_cpu.yaml has RVT-2's 45). 0 by default: with
 # +-45 deg the policy read the gripper's yaw off the rotated views and missed it by up to 40 deg in closed loop on the
