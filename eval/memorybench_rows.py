@@ -36,7 +36,8 @@ from sam2act_ms.utils.config import load_yaml
 POLICIES = {"sam2act": "stage1", "sam2act_plus": "stage2"}
 BASELINE = "random"  # <runs>/random/: ``python -m eval checkpoint=random`` over every task
 CODE_PARTS = {  # the code a row's numbers depend on besides its demonstrators (``stale_reasons``)
-    "model": ("sam2act_ms/models", "sam2act_ms/geometry", "configs/model"),
+    # not how published weights are stored: a file that reads differently fails its sha256 check
+    "model": ("sam2act_ms/models", ":(exclude)sam2act_ms/models/published.py", "sam2act_ms/geometry", "configs/model"),
     "trainer": ("trainer", ":(exclude)trainer/bench.py", "sam2act_ms/data", "configs/train"),  # not its benchmark
     "executor": ("eval/__main__.py", "eval/closed_loop.py", "eval/runner.py", "eval/records.py", "eval/summary.py",
                  "eval/rollout.py", "eval/prediction.py", "eval/open_loop.py", "eval/held_out_demos.py",

@@ -112,6 +112,20 @@ def test_the_minutes_and_the_learning_curve_that_made_the_weights_are_recorded(t
     assert "minutes.demos must be >= 0, got -1" in capsys.readouterr().err
 
 
+def test_the_same_weights_published_again_are_the_same_file(tmp_path, capsys):
+    """Evaluation records name weights by their file's sha256: publishing a checkpoint again (a retraining that
+    comes out the same) must give the same bytes. safetensors orders several metadata keys at random per call."""
+    checkpoint = tmp_path / "last.pt"
+    write_checkpoint(checkpoint, "SAM2Act")
+    files = []
+    for i in range(6):
+        out = tmp_path / f"w{i}.safetensors"
+        assert publish.main([f"checkpoint={checkpoint}", f"out={out}"]) == 0
+        files.append(out.read_bytes())
+    capsys.readouterr()
+    assert all(blob == files[0] for blob in files[1:])
+
+
 def test_weights_that_differ_from_their_record_are_refused(tmp_path, capsys):
     checkpoint = tmp_path / "last.pt"
     write_checkpoint(checkpoint, "SAM2Act")

@@ -56,7 +56,8 @@ def write_published(state: dict, out: str | Path, provenance: dict) -> dict:
     if out.suffix != SUFFIX:
         raise InputError(f"{out}: published weights are written as *{SUFFIX}")
     tensors = {name: t.detach().cpu().contiguous() for name, t in state["model"].items()}
-    blob = save(tensors, metadata={"format": FORMAT, "network": NETWORKS[state["stage"]]})
+    # One metadata key: safetensors orders several at random from call to call, and the file's sha256 names it.
+    blob = save(tensors, metadata={"format": f"{FORMAT}: {NETWORKS[state['stage']]}"})
     record = {"format": FORMAT, "format_version": FORMAT_VERSION, "network": NETWORKS[state["stage"]],
               "stage": state["stage"], "step": state["step"], "sha256": hashlib.sha256(blob).hexdigest(),
               "model_config": state["model_config"], "data": state.get("data", {}),
