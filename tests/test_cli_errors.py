@@ -342,6 +342,8 @@ def test_trainer_bench_bad_input(tmp_path, capsys):
     fails(main, [f"model={tmp_path / 'missing.yaml'}"], capsys, "trainer.bench", "missing.yaml", "no such file")
     fails(main, [model, f"replay={tmp_path}", "batch_size=0"], capsys, "trainer.bench",
           "batch_size must be >= 1, got 0")
+    fails(main, [model, f"replay={tmp_path}", "variants=[eager,fp8]"], capsys, "trainer.bench",
+          "variants: unknown ['fp8']; allowed: ['eager', 'bf16', 'math', 'compile']")
 
 
 def test_picture_scripts_bad_input(tmp_path, capsys):

@@ -210,3 +210,20 @@ def test_the_bench_times_stage2_windows_with_features_computed_and_kept(replay):
     seconds = stage2_windows(replay, str(Path(__file__).resolve().parents[1] / "configs/model/sam2act_plus_cpu.yaml"),
                              window=2, repeats=1)
     assert set(seconds) == {"computed", "kept"} and min(seconds.values()) > 0
+
+
+def test_the_bench_variants_train_the_same_batches_from_the_same_start(replay):
+    """``trainer.bench variants=...``: each variant starts from the same weights and trains on the same batches, so
+    eager twice ends at the same loss and a numerically equivalent kernel (math attention) next to it."""
+    from pathlib import Path
+
+    from sam2act_ms.models.config import load_model_config
+    from trainer.bench import variant_steps
+
+    config = load_model_config(Path(__file__).resolve().parents[1] / "configs/model/sam2act_cpu.yaml")
+    runs = {v: variant_steps(replay, config, batch_size=2, steps=1, variant=v) for v in ("eager", "math", "bf16")}
+    again = variant_steps(replay, config, batch_size=2, steps=1, variant="eager")
+    assert again["loss"] == runs["eager"]["loss"]
+    assert runs["math"]["loss"] == pytest.approx(runs["eager"]["loss"], rel=1e-4)
+    assert runs["bf16"]["loss"] == pytest.approx(runs["eager"]["loss"], rel=0.05)
+    assert all(r["first_s"] > 0 and r["step_s"] > 0 for r in runs.values())

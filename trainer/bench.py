@@ -2,7 +2,7 @@
 then stage 2's windows per CPU-second.
 
     python -m trainer.bench [replay=data/memorybench/replay/ReopenDrawer-v1] [batch_size=8] [threads=[1,2]]
-                            [repeats=5] [model=configs/model/sam2act_cpu.yaml]
+                            [repeats=5] [model=configs/model/sam2act_cpu.yaml] [variants=[eager,bf16,math,compile]]
 
 Times, per step, each part in the order the trainer runs it: drawing the transitions (TorchRL sampler + memory
 map), building the batch (camera fusion, SE(3) augmentation, proprio, instruction features), and the model's
@@ -12,12 +12,16 @@ time (summed over threads: stable on a shared machine) and wall time; medians ov
 warm-up. The forward parts are timed in a separate no-grad pass of the same batch, so backward is the full step
 minus that forward. Prints a Markdown table per thread count, then (``operators=N``) the N operators with the most
 self CPU time in ``repeats`` whole training steps under ``torch.profiler`` (forward ops by their aten name,
-backward ones by their autograd node), per step. Stage 2 (``window``, 0: skip): one window per step of a fresh
+backward ones by their autograd node), per step. ``variants=[...]``: the same training steps (same seed, same
+batches) as trained (``eager``) and with one change each (``VARIANTS``: bf16 autocast, the math attention kernel,
+``torch.compile``), each after its first step (a compile's), then ``eager`` again to show the machine's drift; with
+each its loss after the steps, so a change that trains differently shows. Stage 2 (``window``, 0: skip): one window per step of a fresh
 SAM2Act+ frozen for stage 2, with every step's coarse features computed (as with augmentation) and with them kept
 (``trainer.stage2_features``, as without: measured once every drawn transition is kept), at each thread count.
 """
 from __future__ import annotations
 
+import contextlib
 import statistics
 import sys
 import time
@@ -33,6 +37,12 @@ if TYPE_CHECKING:
     from sam2act_ms.models.config import SAM2ActConfig
 
 PROG = "trainer.bench"
+VARIANTS = {  # what a stage-1 step runs with, besides the trained code (``variants``)
+    "eager": "as trained",
+    "bf16": "torch.autocast('cpu', dtype=torch.bfloat16) around forward and backward",
+    "math": "the math attention kernel (SDPBackend.MATH) instead of the flash one",
+    "compile": "torch.compile (inductor) of the encoder, every MVT transformer layer and both upsamplers",
+}
 
 
 @dataclass
@@ -46,6 +56,8 @@ class BenchConfig:
     window: int = setting(14, help="stage-2 window length (keyframes per window; 0: no stage-2 table)")
     operators: int = setting(15, help="the top N operators by self CPU time of a training step, from torch.profiler "
                                       "at the first thread count (0: no operator table)")
+    variants: list[str] = setting(factory=list, help=f"stage-1 steps per CPU-second with each of {list(VARIANTS)} at "
+                                                     "the first thread count, eager again last ([]: none)")
 
     def check(self) -> None:
         check_input_file(self.model, "model")
@@ -61,6 +73,9 @@ class BenchConfig:
         if self.window:
             check_input_file(self.plus_model, "plus_model")
         at_least("operators", self.operators, 0)
+        unknown = [v for v in self.variants if v not in VARIANTS]
+        if unknown:
+            raise InputError(f"variants: unknown {unknown}; allowed: {list(VARIANTS)}")
 
 
 def _timed(fn: Callable[[], object]) -> tuple[object, float, float]:
@@ -112,6 +127,53 @@ def top_operators(replay: KeyframeReplay, cfg: SAM2ActConfig, batch_size: int, s
     ranked = sorted(events, key=lambda e: e.self_cpu_time_total, reverse=True)[:top]
     return [(e.key, e.self_cpu_time_total / steps / 1e3, e.self_cpu_time_total / total, round(e.count / steps))
             for e in ranked]
+
+
+def _variant_context(variant: str) -> contextlib.AbstractContextManager:
+    import torch
+
+    if variant == "bf16":
+        return torch.autocast("cpu", dtype=torch.bfloat16)
+    if variant == "math":
+        from torch.nn.attention import SDPBackend, sdpa_kernel
+
+        return sdpa_kernel([SDPBackend.MATH])
+    return contextlib.nullcontext()
+
+
+def variant_steps(replay: KeyframeReplay, cfg: SAM2ActConfig, batch_size: int, steps: int,
+                  variant: str) -> dict[str, float]:
+    """``steps`` + 1 stage-1 training steps of a fresh policy with ``variant`` (``VARIANTS``), the same batches for
+    every variant -> {"first_s": wall s of the first step (a compile's, in its worker processes too), "step_s":
+    median CPU s of the others, "loss": the last step's loss}."""
+    import torch
+
+    from trainer.batch import model_batch
+    from trainer.config import AugmentConfig
+
+    policy, optimizer, buffer, generator = _fresh_training(replay, cfg, batch_size)
+    if variant == "compile":
+        branches = (policy.coarse, policy.fine)
+        for module in [policy.encoder, *(b.upsampler for b in branches),
+                       *(layer for b in branches for layer in [*b.per_view_layers, *b.joint_layers])]:
+            if module is not None:
+                module.compile(dynamic=False)
+    batches = [model_batch(buffer.sample(), replay.instructions, policy.instructions, cfg, AugmentConfig(),
+                           generator, torch.device("cpu")) for _ in range(steps + 1)]
+    first, seconds, loss = 0.0, [], float("nan")
+    for batch in batches:
+        def train_step() -> float:
+            optimizer.zero_grad(set_to_none=True)
+            with _variant_context(variant):
+                total, metrics = policy.compute_loss(batch)
+                total.backward()
+            optimizer.step()
+            return metrics["loss"]
+
+        loss, wall, cpu = _timed(train_step)
+        first = first or wall
+        seconds.append(cpu)
+    return {"first_s": first, "step_s": statistics.median(seconds[1:]), "loss": loss}
 
 
 def profile(replay: KeyframeReplay, cfg: SAM2ActConfig, batch_size: int,
@@ -228,6 +290,16 @@ def main(argv: list[str] | None = None) -> int:
             torch.set_num_threads(threads)
             t = stage2_windows(replay, config.plus_model, config.window, config.repeats)
             print(f"| {threads} | {1 / t['computed']:.2f} | {1 / t['kept']:.2f} |")
+    if config.variants:
+        torch.set_num_threads(config.threads[0])
+        print(f"\nstage 1, {config.threads[0]} thread(s), batch {config.batch_size}, {config.repeats} steps after a "
+              "first one, the same batches: samples per CPU-second\n")
+        print("| variant | what changes | first step, wall s | step, CPU ms | samples per CPU-second | loss after |\n"
+              "|---|---|---|---|---|---|")
+        for variant in [*config.variants, *(["eager"] if config.variants[-1] != "eager" else [])]:
+            t = variant_steps(replay, cfg, config.batch_size, config.repeats, variant)
+            print(f"| {variant} | {VARIANTS[variant]} | {t['first_s']:.1f} | {1e3 * t['step_s']:.0f} | "
+                  f"{config.batch_size / t['step_s']:.1f} | {t['loss']:.4f} |", flush=True)
     if config.operators:
         torch.set_num_threads(config.threads[0])
         rows = top_operators(replay, cfg, config.batch_size, config.repeats, config.operators)
