@@ -70,7 +70,7 @@ class MemoryBenchConfig:
         if self.publish_weights is not None:
             check_output_dir(self.publish_weights, "publish_weights")
         if self.readme is not None:
-            readme_with_table(Path(self.readme), "", README_MARKERS)  # the markers are checked before anything is written
+            readme_with_table(Path(self.readme), "", README_MARKERS)  # the markers are checked before any writing
 
     def path(self, suffix: str) -> Path:
         """``<out>/memorybench_cpu<suffix>``."""
@@ -81,10 +81,9 @@ def main(argv: list[str] | None = None) -> int:
     config = parse_command(PROG, __doc__, MemoryBenchConfig, argv)
     from eval.memorybench_factors import collect_factors, factors_markdown, plot_factors, stale_factor_entries
     from eval.memorybench_report import README_MARKERS, learning_curves, markdown, plot_curves
-    from sam2act_ms.utils.io import readme_with_table
     from eval.memorybench_rows import collect, read_document, stale_rows, table_document, tasks_to_run
     from sam2act_ms.utils.cli import InputError
-    from sam2act_ms.utils.io import write_bytes_atomic, write_json_atomic
+    from sam2act_ms.utils.io import readme_with_table, write_bytes_atomic, write_json_atomic
 
     with input_errors(command_name(PROG)):
         document = read_document(config.path(".json")) or {}

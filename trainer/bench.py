@@ -15,8 +15,8 @@ self CPU time in ``repeats`` whole training steps under ``torch.profiler`` (forw
 backward ones by their autograd node), per step. ``variants=[...]``: the same training steps (same seed, same
 batches) as trained (``eager``) and with one change each (``VARIANTS``: bf16 autocast, the math attention kernel,
 ``torch.compile``), each after its first step (a compile's), then ``eager`` again to show the machine's drift; with
-each its loss after the steps, so a change that trains differently shows. Stage 2 (``window``, 0: skip): one window per step of a fresh
-SAM2Act+ frozen for stage 2, with every step's coarse features computed (as with augmentation) and with them kept
+each its loss after the steps, so a change that trains differently shows. Stage 2 (``window``, 0: skip): one
+window per step of a fresh SAM2Act+ frozen for stage 2, with every step's coarse features computed (as with augmentation) and with them kept
 (``trainer.stage2_features``, as without: measured once every drawn transition is kept), at each thread count.
 """
 from __future__ import annotations
@@ -97,6 +97,29 @@ def _fresh_training(replay: KeyframeReplay, cfg: SAM2ActConfig, batch_size: int)
     return policy, optimizer, buffer, torch.Generator().manual_seed(1)
 
 
+def _variant_context(variant: str) -> contextlib.AbstractContextManager:
+    import torch
+
+    if variant == "bf16":
+        return torch.autocast("cpu", dtype=torch.bfloat16)
+    if variant == "math":
+        from torch.nn.attention import SDPBackend, sdpa_kernel
+
+        return sdpa_kernel([SDPBackend.MATH])
+    return contextlib.nullcontext()
+
+
+def _train_step(policy, optimizer, batch, variant: str = "eager") -> float:
+    """One optimizer step of ``policy.compute_loss(batch)``, forward and backward under ``variant``'s context
+    (``VARIANTS``) -> the loss."""
+    optimizer.zero_grad(set_to_none=True)
+    with _variant_context(variant):
+        loss, metrics = policy.compute_loss(batch)
+        loss.backward()
+    optimizer.step()
+    return metrics["loss"]
+
+
 def top_operators(replay: KeyframeReplay, cfg: SAM2ActConfig, batch_size: int, steps: int,
                   top: int) -> list[tuple[str, float, float, int]]:
     """-> [(operator, self CPU ms per step, share of all self CPU time, calls per step)] of the ``top`` operators
@@ -111,12 +134,8 @@ def top_operators(replay: KeyframeReplay, cfg: SAM2ActConfig, batch_size: int, s
     policy, optimizer, buffer, generator = _fresh_training(replay, cfg, batch_size)
 
     def train_step() -> None:
-        batch = model_batch(buffer.sample(), replay.instructions, policy.instructions, cfg, AugmentConfig(),
-                            generator, torch.device("cpu"))
-        optimizer.zero_grad(set_to_none=True)
-        loss, _ = policy.compute_loss(batch)
-        loss.backward()
-        optimizer.step()
+        _train_step(policy, optimizer, model_batch(buffer.sample(), replay.instructions, policy.instructions, cfg,
+                                                   AugmentConfig(), generator, torch.device("cpu")))
 
     train_step()
     with torch_profile(activities=[ProfilerActivity.CPU]) as prof:
@@ -127,18 +146,6 @@ def top_operators(replay: KeyframeReplay, cfg: SAM2ActConfig, batch_size: int, s
     ranked = sorted(events, key=lambda e: e.self_cpu_time_total, reverse=True)[:top]
     return [(e.key, e.self_cpu_time_total / steps / 1e3, e.self_cpu_time_total / total, round(e.count / steps))
             for e in ranked]
-
-
-def _variant_context(variant: str) -> contextlib.AbstractContextManager:
-    import torch
-
-    if variant == "bf16":
-        return torch.autocast("cpu", dtype=torch.bfloat16)
-    if variant == "math":
-        from torch.nn.attention import SDPBackend, sdpa_kernel
-
-        return sdpa_kernel([SDPBackend.MATH])
-    return contextlib.nullcontext()
 
 
 def variant_steps(replay: KeyframeReplay, cfg: SAM2ActConfig, batch_size: int, steps: int,
@@ -160,20 +167,9 @@ def variant_steps(replay: KeyframeReplay, cfg: SAM2ActConfig, batch_size: int, s
                 module.compile(dynamic=False)
     batches = [model_batch(buffer.sample(), replay.instructions, policy.instructions, cfg, AugmentConfig(),
                            generator, torch.device("cpu")) for _ in range(steps + 1)]
-    first, seconds, loss = 0.0, [], float("nan")
-    for batch in batches:
-        def train_step() -> float:
-            optimizer.zero_grad(set_to_none=True)
-            with _variant_context(variant):
-                total, metrics = policy.compute_loss(batch)
-                total.backward()
-            optimizer.step()
-            return metrics["loss"]
-
-        loss, wall, cpu = _timed(train_step)
-        first = first or wall
-        seconds.append(cpu)
-    return {"first_s": first, "step_s": statistics.median(seconds[1:]), "loss": loss}
+    timed = [_timed(lambda: _train_step(policy, optimizer, batch, variant)) for batch in batches]  # (loss, wall, cpu)
+    return {"first_s": timed[0][1], "step_s": statistics.median(cpu for _, _, cpu in timed[1:]),
+            "loss": timed[-1][0]}
 
 
 def profile(replay: KeyframeReplay, cfg: SAM2ActConfig, batch_size: int,
@@ -202,13 +198,7 @@ def profile(replay: KeyframeReplay, cfg: SAM2ActConfig, batch_size: int,
                 images, levels, batch["proprio"].float(), batch["lang_tokens"].float(), batch["lang_mask"])))
             _, *tf = _timed(lambda: policy(batch, use_targets=True))
 
-        def train_step() -> None:
-            optimizer.zero_grad(set_to_none=True)
-            loss, _ = policy.compute_loss(batch)
-            loss.backward()
-            optimizer.step()
-
-        _, *ts = _timed(train_step)
+        _, *ts = _timed(lambda: _train_step(policy, optimizer, batch))
         if step == 0:
             continue  # warm-up
         coarse = [a + b + c for a, b, c in zip(tr, te, tm)]
